@@ -1,0 +1,54 @@
+"""Search statistics and the planning budget, as search hooks (never code in the loop)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from app.core.errors import PlanningBudgetExceeded
+
+__all__ = ["BudgetedCounter", "PlanningBudget"]
+
+
+@dataclass(frozen=True, slots=True)
+class PlanningBudget:
+    """A search that pops more states, or runs longer, than this gives up."""
+
+    max_expansions: int = 200_000
+    max_seconds: float = 5.0
+
+
+class BudgetedCounter:
+    """Counts expansions (stopped states only; run cursors are counted apart) and
+    generated states, and ends the search when the budget is spent."""
+
+    def __init__(self, budget: PlanningBudget) -> None:
+        self.budget = budget
+        self.started = time.perf_counter()
+        self.expanded = 0
+        self.popped = 0
+        self.generated = 0
+        self.reopened = 0
+
+    def elapsed_ms(self) -> float:
+        return (time.perf_counter() - self.started) * 1000.0
+
+    def on_expand(self, key: object, g: float, reopened: bool) -> None:
+        self.popped += 1
+        if isinstance(key, tuple):
+            self.expanded += 1
+            self.reopened += reopened
+        if self.popped > self.budget.max_expansions or (
+            self.popped % 256 == 0 and self.elapsed_ms() > 1000 * self.budget.max_seconds
+        ):
+            elapsed = self.elapsed_ms()
+            raise PlanningBudgetExceeded(
+                f"the search gave up after expanding {self.popped} states in {elapsed:.0f} ms "
+                f"(budget: {self.budget.max_expansions} states, {self.budget.max_seconds} s); "
+                "nothing was committed: try a later start time or another goal",
+                self.popped,
+                elapsed,
+            )
+
+    def on_generate(self, key: object, g: float) -> None:
+        self.generated += 1

@@ -1,0 +1,91 @@
+"""Errors raised by the planner core.
+
+The API layer maps each one to an HTTP problem type; the core never knows about HTTP.
+
+    CoreError
+    ├── InvalidMap            the map description is inconsistent (names the problem)
+    ├── InvalidProfile        the vehicle profile breaks a rule of the model (says what works)
+    ├── InvalidRequest        a request names something that does not exist or is not allowed
+    │   └── UnknownNode       a node id that is not on the map
+    ├── NotFound              no such AGV, route or reservation
+    ├── Conflict              the request collides with what is already held
+    │   ├── NoRoute           no conflict-free route exists (nothing committed)
+    │   ├── RouteRejected     a planned route failed validation (the `paper` algorithm)
+    │   └── AgvBound          the AGV is bound elsewhere (its route or idle node)
+    ├── LimitReached          a configured limit (maps, AGVs) is reached
+    └── PlanningBudgetExceeded  the search ran out of its budget (nothing committed)
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "AgvBound",
+    "Conflict",
+    "CoreError",
+    "InvalidMap",
+    "InvalidProfile",
+    "InvalidRequest",
+    "LimitReached",
+    "NoRoute",
+    "NotFound",
+    "PlanningBudgetExceeded",
+    "RouteRejected",
+    "UnknownNode",
+]
+
+
+class CoreError(Exception):
+    """Base class of every error the core raises on purpose."""
+
+    def __init__(self, detail: str) -> None:
+        super().__init__(detail)
+        self.detail = detail
+
+
+class InvalidMap(CoreError):
+    """The map description is inconsistent: dangling arc, duplicate node, bad length ..."""
+
+
+class InvalidProfile(CoreError):
+    """The vehicle profile breaks a rule of the model (§2)."""
+
+
+class InvalidRequest(CoreError):
+    """A request that cannot be carried out as asked (bad node, bad heading, bad time)."""
+
+
+class UnknownNode(InvalidRequest):
+    """A node id that the map does not have."""
+
+
+class NotFound(CoreError):
+    """No such AGV, route or reservation."""
+
+
+class Conflict(CoreError):
+    """The request collides with what is already held."""
+
+
+class NoRoute(Conflict):
+    """No conflict-free route exists against the windows already held."""
+
+
+class RouteRejected(Conflict):
+    """A planned route would conflict with a held window: refused before commit."""
+
+
+class AgvBound(Conflict):
+    """The AGV is bound to a node (its route's goal or its idle node) and cannot start elsewhere."""
+
+
+class LimitReached(CoreError):
+    """A configured limit (number of maps, AGVs) is reached."""
+
+
+class PlanningBudgetExceeded(CoreError):
+    """The search expanded more states, or ran longer, than its budget allows."""
+
+    def __init__(self, detail: str, expanded: int, elapsed_ms: float) -> None:
+        super().__init__(detail)
+        self.expanded = expanded
+        self.elapsed_ms = elapsed_ms

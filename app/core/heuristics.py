@@ -1,0 +1,226 @@
+"""Heuristics (planning model §3): lower bounds, in seconds, on the time left to a target.
+
+Every heuristic is turned into one table per target: `stop[a]`, a lower bound for a vehicle
+stopped at the head of arc `a` having arrived on it (its heading is the arc's), and
+`passing[a]`, one for a vehicle running through that node at speed, straight on. The
+planner reads only these tables, whatever heuristic built them.
+
+- `euclidean`, `manhattan`, `paper` (eq. 11) use coordinates. `manhattan` and `paper` need
+  every arc to be axis-aligned; on other maps they fall back to `euclidean`, and `paper`
+  drops its braking terms on arcs too short to reach cruise speed. `Table.used` says which
+  form ran.
+- `exact`: the true turn-aware time to the target ignoring other vehicles, by one backward
+  Dijkstra over (arc, motion) states with scipy's csgraph, cached per map and target in a
+  bounded LRU.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from app.core.graph import WarehouseMap
+from app.core.kinematics import VehicleProfile, turn_angle
+
+__all__ = ["HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
+
+HEURISTICS = ("exact", "paper", "manhattan", "euclidean")
+_AXIS_EPS = 1e-9
+
+
+@dataclass(frozen=True, slots=True)
+class HeuristicTable:
+    name: str  # what was asked for
+    used: str  # what ran (a fallback says so)
+    target: int
+    stop: list[float]  # per arc: stopped at its head, heading along it
+    passing: list[float]  # per arc: running through its head at speed, straight on
+    departure: list[float]  # per arc: stopped at its tail, turned onto it (exact only)
+    nodes: list[float]  # per node (coordinate heuristics only)
+
+    @property
+    def nbytes(self) -> int:
+        # A Python float in a list costs its pointer and its object.
+        lists = (self.stop, self.passing, self.departure, self.nodes)
+        return 32 * sum(len(values) for values in lists)
+
+    def at_start(self, wmap: WarehouseMap, profile: VehicleProfile, node: int,
+                 heading: float | None) -> float:
+        """Lower bound from a stopped start with a given (or free) heading."""
+        if node == self.target:
+            return 0.0
+        if not self.departure:
+            return self.nodes[node]
+        best = math.inf
+        for b in wmap.out_arcs[node]:
+            arc = wmap.arcs[b]
+            rot = 0.0 if heading is None else profile.rotation(turn_angle(heading, arc.heading))
+            best = min(best, rot + self.departure[b])
+        return best
+
+
+def _coordinate_values(
+    wmap: WarehouseMap, profile: VehicleProfile, name: str, target: int
+) -> tuple[np.ndarray, str]:
+    xs, ys = np.asarray(wmap.xs), np.asarray(wmap.ys)
+    dx = np.abs(xs - xs[target])
+    dy = np.abs(ys - ys[target])
+    v = profile.speed
+    if name == "euclidean" or not wmap.axis_aligned:
+        used = "euclidean" if name == "euclidean" else f"euclidean (fallback for {name}: " \
+            "the map has arcs that are not axis-aligned)"
+        return np.hypot(dx, dy) / v, used
+    if name == "manhattan":
+        return (dx + dy) / v, "manhattan"
+    # paper, eq. (11): straight when aligned, else at least one stop and a 90° turn.
+    turn = profile.rotation(90.0)
+    used = "paper"
+    if wmap.min_arc_length + 1e-12 >= profile.accel_distance + profile.decel_distance:
+        turn += profile.accel_time_extra + profile.decel_time_extra
+    else:
+        used = "paper (without braking terms: some arcs are shorter than L_a + L_d)"
+    aligned = (dx < _AXIS_EPS) | (dy < _AXIS_EPS)
+    return np.where(aligned, (dx + dy) / v, (dx + dy) / v + turn), used
+
+
+class _ExactGraph:
+    """The reversed (arc, motion) state graph of one map and profile, built once.
+
+    States: P_b stopped at tail(b) turned onto b; Q_b at tail(b) at speed along b;
+    Z_b stopped at head(b) having arrived on b. Forward moves: P_b → Z_b, P_b → Q_c,
+    Q_b → Z_b, Q_b → Q_c (c straight on after b), Z_a → P_c (rotate at head(a)).
+    """
+
+    def __init__(self, wmap: WarehouseMap, profile: VehicleProfile) -> None:
+        arcs = wmap.arcs
+        n = len(arcs)
+        src: list[int] = []
+        dst: list[int] = []
+        cost: list[float] = []
+
+        def edge(a: int, b: int, t: float | None) -> None:
+            if t is not None:
+                src.append(a)
+                dst.append(b)
+                cost.append(t)
+
+        for arc in arcs:
+            b = arc.index
+            edge(b, 2 * n + b, profile.arc_time(arc.length, True, True))
+            edge(n + b, 2 * n + b, profile.arc_time(arc.length, False, True))
+            start_to_speed = profile.arc_time(arc.length, True, False)
+            cruise = profile.arc_time(arc.length, False, False)
+            for c in wmap.straight_next[b]:
+                edge(b, n + c, start_to_speed)
+                edge(n + b, n + c, cruise)
+            for c in wmap.out_arcs[arc.head]:
+                edge(2 * n + b, c, profile.rotation(turn_angle(arc.heading, arcs[c].heading)))
+        # Reversed: rows are forward heads, so a search from the target runs backwards.
+        self.size = 3 * n
+        self.reverse = csr_matrix(
+            (np.asarray(cost, dtype=float), (np.asarray(dst), np.asarray(src))),
+            shape=(self.size, self.size),
+        )
+        self.arc_count = n
+
+    def distances(self, wmap: WarehouseMap, target: int) -> np.ndarray:
+        sources = [2 * self.arc_count + a for a in wmap.in_arcs[target]]
+        if not sources:
+            return np.full(self.size, np.inf)
+        return np.asarray(dijkstra(self.reverse, directed=True, indices=sources, min_only=True))
+
+
+def build_table(
+    wmap: WarehouseMap,
+    profile: VehicleProfile,
+    name: str,
+    target: int,
+    exact_graph: _ExactGraph | None = None,
+) -> HeuristicTable:
+    heads = np.fromiter((a.head for a in wmap.arcs), dtype=np.int64, count=wmap.arc_count)
+    if name == "exact":
+        graph = exact_graph or _ExactGraph(wmap, profile)
+        dist = graph.distances(wmap, target)
+        n = wmap.arc_count
+        departure = dist[:n]
+        moving = dist[n : 2 * n]
+        stop = dist[2 * n :].copy()
+        stop[heads == target] = 0.0
+        # Running through head(a) straight on: continue on some c, i.e. moving at tail(c).
+        passing = np.full(n, np.inf)
+        for arc in wmap.arcs:
+            for c in wmap.straight_next[arc.index]:
+                passing[arc.index] = min(passing[arc.index], moving[c])
+        return HeuristicTable(
+            name, "exact", target, stop.tolist(), passing.tolist(), departure.tolist(), []
+        )
+    if name not in HEURISTICS:
+        raise ValueError(f"unknown heuristic {name!r}")
+    values, used = _coordinate_values(wmap, profile, name, target)
+    per_arc = values[heads].tolist() if wmap.arc_count else []
+    return HeuristicTable(name, used, target, per_arc, per_arc, [], values.tolist())
+
+
+class HeuristicCache:
+    """Tables per (map, profile, heuristic, target), least recently used first out once
+    their estimated size passes `max_bytes`. Thread-safe; building happens outside the lock
+    (two threads may build the same table once each, which is harmless)."""
+
+    def __init__(self, max_bytes: int = 256 * 2**20) -> None:
+        self.max_bytes = max_bytes
+        self._tables: OrderedDict[tuple[int, VehicleProfile, str, int], HeuristicTable] = (
+            OrderedDict()
+        )
+        self._graphs: dict[tuple[int, VehicleProfile], _ExactGraph] = {}
+        self._bytes = 0
+        self._lock = threading.Lock()
+        self.hits = 0
+        self.misses = 0
+
+    @property
+    def nbytes(self) -> int:
+        return self._bytes
+
+    def __len__(self) -> int:
+        return len(self._tables)
+
+    def get(
+        self, wmap: WarehouseMap, profile: VehicleProfile, name: str, target: int
+    ) -> tuple[HeuristicTable, bool]:
+        """The table and whether it came from the cache (warm)."""
+        key = (id(wmap), profile, name, target)
+        with self._lock:
+            table = self._tables.get(key)
+            if table is not None:
+                self._tables.move_to_end(key)
+                self.hits += 1
+                return table, True
+            self.misses += 1
+            graph = self._graphs.get(key[:2]) if name == "exact" else None
+        if name == "exact" and graph is None:
+            graph = _ExactGraph(wmap, profile)
+            with self._lock:
+                self._graphs[(id(wmap), profile)] = graph
+        table = build_table(wmap, profile, name, target, graph)
+        with self._lock:
+            if key not in self._tables:
+                self._tables[key] = table
+                self._bytes += table.nbytes
+            while self._bytes > self.max_bytes and len(self._tables) > 1:
+                _, old = self._tables.popitem(last=False)
+                self._bytes -= old.nbytes
+        return table, False
+
+    def forget_map(self, wmap: WarehouseMap) -> None:
+        """Drop every table of a map (it was deleted): `id()` may be reused afterwards."""
+        with self._lock:
+            for key in [k for k in self._tables if k[0] == id(wmap)]:
+                self._bytes -= self._tables.pop(key).nbytes
+            for gkey in [k for k in self._graphs if k[0] == id(wmap)]:
+                del self._graphs[gkey]

@@ -1,0 +1,113 @@
+"""One planning request: pick the algorithm and heuristic, search, time the route, validate.
+
+Pure function of the map, the profile and the table as they are: it commits nothing (the
+fleet does, under its lock).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from app.core.budget import BudgetedCounter, PlanningBudget
+from app.core.errors import InvalidRequest, NoRoute, RouteRejected
+from app.core.graph import WarehouseMap
+from app.core.heuristics import HEURISTICS, HeuristicCache
+from app.core.kinematics import TIME_EPS, VehicleProfile
+from app.core.paper import PaperEnvironment
+from app.core.reservations import ReservationTable
+from app.core.route import PlanStats, Route
+from app.core.search import NoPath, astar
+from app.core.sipp import SippEnvironment
+from app.core.validation import find_conflicts, route_windows
+
+__all__ = ["ALGORITHMS", "plan_route"]
+
+ALGORITHMS = ("sipp", "paper")
+
+
+def _start_latest(
+    wmap: WarehouseMap, table: ReservationTable, agv_id: str, start: int, start_time: float
+) -> float:
+    """How long the vehicle may stand at its start: its window begins at the start time
+    itself, so only windows still open then matter."""
+    c = table.clearance
+    latest = math.inf
+    for w in table.node_windows(node=start):
+        if w.holder == agv_id or w.end <= start_time + TIME_EPS:
+            continue
+        if w.start < start_time + c - TIME_EPS:
+            until = "with no end" if w.end == math.inf else f"until {w.end:.6g} s"
+            raise NoRoute(
+                f"the start node {wmap.node_ids[start]!r} is held by {w.holder!r} "
+                f"({w.kind} window) at the start time {start_time:.6g} s, {until}: "
+                "start later or elsewhere"
+            )
+        latest = min(latest, w.start - c)
+    return latest
+
+
+def plan_route(
+    wmap: WarehouseMap,
+    profile: VehicleProfile,
+    table: ReservationTable,
+    cache: HeuristicCache,
+    budget: PlanningBudget,
+    agv_id: str,
+    start: int,
+    goal: int,
+    start_time: float,
+    start_heading: float | None,
+    algorithm: str = "sipp",
+    heuristic: str = "exact",
+) -> Route:
+    """The earliest conflict-free route (sipp), or the paper's (validated); raises NoRoute,
+    RouteRejected or PlanningBudgetExceeded, never commits."""
+    if algorithm not in ALGORITHMS:
+        raise InvalidRequest(f"algorithm must be one of {', '.join(ALGORITHMS)}")
+    if heuristic not in HEURISTICS:
+        raise InvalidRequest(f"heuristic must be one of {', '.join(HEURISTICS)}")
+    if not math.isfinite(start_time):
+        raise InvalidRequest("start_time must be a finite number of seconds")
+    counter = BudgetedCounter(budget)
+    latest = _start_latest(wmap, table, agv_id, start, start_time)
+    table_h, warm = cache.get(wmap, profile, heuristic, goal)
+    env: Any
+    if algorithm == "sipp":
+        env = SippEnvironment(wmap, profile, table, table_h, agv_id, start, goal, start_time,
+                              start_heading, latest)
+    else:
+        env = PaperEnvironment(wmap, profile, table, table_h, agv_id, start, goal, start_time,
+                               start_heading)
+    try:
+        path = astar(env, counter)
+    except NoPath:
+        raise NoRoute(_no_route_detail(wmap, table, agv_id, start, goal, algorithm)) from None
+    steps = env.steps(path)
+    stats = PlanStats(algorithm, heuristic, table_h.used, counter.expanded, counter.generated,
+                      counter.reopened, counter.elapsed_ms(), warm)
+    route = Route(agv_id, steps, start_time, stats)
+    nodes, lanes = route_windows(wmap, table, route)
+    conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id)
+    if conflicts:
+        who = "the paper's rules produced" if algorithm == "paper" else "the planner produced"
+        raise RouteRejected(
+            f"{who} a route that fails validation and was not committed: "
+            + "; ".join(conflicts)
+        )
+    return route
+
+
+def _no_route_detail(
+    wmap: WarehouseMap, table: ReservationTable, agv_id: str, start: int, goal: int,
+    algorithm: str,
+) -> str:
+    name_s, name_g = wmap.node_ids[start], wmap.node_ids[goal]
+    forever = [w for w in table.node_windows(node=goal)
+               if w.holder != agv_id and w.end == math.inf]
+    if forever:
+        return (f"no conflict-free route from {name_s!r} to {name_g!r}: the goal is held with "
+                f"no end by {forever[0].holder!r} ({forever[0].kind}); release it first")
+    hint = "" if algorithm == "sipp" else " by the paper's rules (try algorithm 'sipp')"
+    return (f"no conflict-free route from {name_s!r} to {name_g!r}{hint}: the goal cannot be "
+            "reached, or not parked at for good, given the map and the windows already held")

@@ -1,0 +1,287 @@
+"""The reservation table (planning model §4): who holds which node and lane, when.
+
+Node windows are kept per node, lane windows per lane, each in a list sorted by start, so
+that a lookup is a bisection. Safe intervals of a node (the times a vehicle may be there)
+are derived from its windows and cached until they change. Every window has an id, a kind
+(`route`, `idle`, `hold`) and a holder (the AGV or the client that placed the hold).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from bisect import bisect_right
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+from sortedcontainers import SortedKeyList
+
+from app.core.kinematics import TIME_EPS
+
+__all__ = ["LaneWindow", "NodeWindow", "ReservationTable", "SafeIntervals", "overlaps"]
+
+INF = math.inf
+
+
+def overlaps(s1: float, e1: float, s2: float, e2: float) -> bool:
+    """Open intervals with the §4 tolerance: windows that only touch do not overlap."""
+    return s1 < e2 - TIME_EPS and s2 < e1 - TIME_EPS
+
+
+@dataclass(slots=True)
+class NodeWindow:
+    id: str
+    kind: str  # "route" | "idle" | "hold"
+    holder: str
+    node: int
+    start: float  # -inf: since always
+    end: float  # inf: no end
+    atime: float | None = None
+    dtime: float | None = None
+    tnode: bool | None = None
+    step: int | None = None  # index of the route step that holds it
+
+
+@dataclass(slots=True)
+class LaneWindow:
+    id: str
+    holder: str
+    lane: int
+    direction: int
+    arc: int
+    start: float  # departure from the arc's tail
+    end: float  # arrival at its head
+    step: int  # index of the route step the lane leaves from
+
+
+@dataclass(frozen=True, slots=True)
+class SafeIntervals:
+    """Sorted disjoint presence intervals [lo, hi]: a vehicle may be at the node (passing,
+    or stopped from lo to hi) at any time inside one. `lo` is -inf or a blocking window's
+    end plus clearance; `hi` the next window's start minus clearance, or inf."""
+
+    los: list[float]
+    his: list[float]
+
+    def find(self, t: float) -> int:
+        """Index of the interval that holds time t, or -1."""
+        i = bisect_right(self.los, t + TIME_EPS) - 1
+        if i >= 0 and t <= self.his[i] + TIME_EPS:
+            return i
+        return -1
+
+    def first_from(self, t: float) -> int:
+        """Index of the first interval that ends at or after t (may start later), or -1."""
+        i = max(0, bisect_right(self.los, t + TIME_EPS) - 1)
+        while i < len(self.los):
+            if self.his[i] + TIME_EPS >= t:
+                return i
+            i += 1
+        return -1
+
+
+_FREE = SafeIntervals([-INF], [INF])
+
+
+def _start_key(window: NodeWindow | LaneWindow) -> float:
+    return window.start
+
+
+class ReservationTable:
+    """Node and lane windows of one map. Not thread-safe by itself: the fleet's lock guards it."""
+
+    def __init__(self, clearance: float) -> None:
+        self.clearance = clearance
+        self._nodes: dict[int, SortedKeyList] = {}
+        self._lanes: dict[int, SortedKeyList] = {}
+        self._lane_longest: dict[int, float] = {}
+        self._by_id: dict[str, NodeWindow | LaneWindow] = {}
+        self._by_holder: dict[str, set[str]] = {}
+        self._holder_nodes: dict[str, dict[int, int]] = {}
+        self._safe_cache: dict[int, SafeIntervals] = {}
+        self._ids = itertools.count(1)
+
+    # -- adding and removing ---------------------------------------------------------------
+    def next_id(self) -> str:
+        return f"r-{next(self._ids)}"
+
+    def add(self, window: NodeWindow | LaneWindow) -> None:
+        self._by_id[window.id] = window
+        self._by_holder.setdefault(window.holder, set()).add(window.id)
+        if isinstance(window, NodeWindow):
+            self._nodes.setdefault(window.node, SortedKeyList(key=_start_key)).add(window)
+            counts = self._holder_nodes.setdefault(window.holder, {})
+            counts[window.node] = counts.get(window.node, 0) + 1
+            self._safe_cache.pop(window.node, None)
+        else:
+            self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key)).add(window)
+            longest = self._lane_longest.get(window.lane, 0.0)
+            self._lane_longest[window.lane] = max(longest, window.end - window.start)
+
+    def remove(self, window_id: str) -> NodeWindow | LaneWindow:
+        window = self._by_id.pop(window_id)
+        ids = self._by_holder[window.holder]
+        ids.discard(window_id)
+        if not ids:
+            del self._by_holder[window.holder]
+        if isinstance(window, NodeWindow):
+            bucket = self._nodes[window.node]
+            bucket.remove(window)
+            if not bucket:
+                del self._nodes[window.node]
+            counts = self._holder_nodes[window.holder]
+            counts[window.node] -= 1
+            if not counts[window.node]:
+                del counts[window.node]
+                if not counts:
+                    del self._holder_nodes[window.holder]
+            self._safe_cache.pop(window.node, None)
+        else:
+            lane_bucket = self._lanes[window.lane]
+            lane_bucket.remove(window)
+            if not lane_bucket:
+                del self._lanes[window.lane]
+                del self._lane_longest[window.lane]
+        return window
+
+    def set_end(self, window_id: str, end: float) -> None:
+        """Shorten (or lengthen) a node window in place, e.g. a parking window that a new
+        route replaces from its start on."""
+        window = self._by_id[window_id]
+        assert isinstance(window, NodeWindow)
+        self.remove(window_id)
+        window.end = end
+        self.add(window)
+
+    def release_holder(self, holder: str) -> list[NodeWindow | LaneWindow]:
+        return [self.remove(i) for i in sorted(self._by_holder.get(holder, ()))]
+
+    def prune(self, before: float) -> int:
+        """Drop every window that ended before `before`: keeps a long-running table small."""
+        old = [w.id for w in self._by_id.values() if w.end < before - TIME_EPS]
+        for window_id in old:
+            self.remove(window_id)
+        return len(old)
+
+    # -- queries -----------------------------------------------------------------------------
+    def get(self, window_id: str) -> NodeWindow | LaneWindow | None:
+        return self._by_id.get(window_id)
+
+    def __len__(self) -> int:
+        return len(self._by_id)
+
+    def holder_windows(self, holder: str) -> list[NodeWindow | LaneWindow]:
+        return [self._by_id[i] for i in self._by_holder.get(holder, ())]
+
+    def holds_node(self, holder: str, node: int) -> bool:
+        return node in self._holder_nodes.get(holder, ())
+
+    def node_windows(
+        self,
+        node: int | None = None,
+        holder: str | None = None,
+        start: float | None = None,
+        end: float | None = None,
+    ) -> Iterator[NodeWindow]:
+        """Node windows filtered by node, holder and overlap with [start, end]."""
+        lo = -INF if start is None else start
+        hi = INF if end is None else end
+        if holder is not None:
+            found: Iterable[NodeWindow] = (
+                w for i in self._by_holder.get(holder, ())
+                if isinstance(w := self._by_id[i], NodeWindow)
+            )
+        elif node is not None:
+            found = iter(self._nodes.get(node, ()))
+        else:
+            found = (w for bucket in self._nodes.values() for w in bucket)
+        for w in found:
+            if node is not None and w.node != node:
+                continue
+            if (start is None and end is None) or _overlaps_closed(w.start, w.end, lo, hi):
+                yield w
+
+    def lane_windows(self, holder: str | None = None) -> Iterator[LaneWindow]:
+        if holder is not None:
+            for i in self._by_holder.get(holder, ()):
+                if isinstance(w := self._by_id[i], LaneWindow):
+                    yield w
+        else:
+            for bucket in self._lanes.values():
+                yield from bucket
+
+    def node_blockers(
+        self, node: int, start: float, end: float, exclude: str | None = None
+    ) -> list[NodeWindow]:
+        """Windows of other holders at `node` that overlap [start, end] (open, §4)."""
+        return [
+            w
+            for w in self._nodes.get(node, ())
+            if w.holder != exclude and overlaps(w.start, w.end, start, end)
+        ]
+
+    def lane_blockers(
+        self, lane: int, start: float, end: float, exclude: str | None = None
+    ) -> Iterator[LaneWindow]:
+        """Lane windows of other holders whose span may touch [start, end]."""
+        bucket = self._lanes.get(lane)
+        if bucket is None:
+            return
+        earliest = start - self._lane_longest[lane] - TIME_EPS
+        for w in bucket.irange_key(earliest, end + TIME_EPS):
+            if w.holder != exclude and w.end > start - TIME_EPS:
+                yield w
+
+    def has_lane_windows(self, lane: int) -> bool:
+        return lane in self._lanes
+
+    def has_node_windows(self, node: int) -> bool:
+        return node in self._nodes
+
+    def safe_intervals(self, node: int, exclude: str | None = None) -> SafeIntervals:
+        """Presence intervals at `node` for a vehicle that is not `exclude`'s own windows."""
+        if node not in self._nodes:
+            return _FREE
+        own = exclude is not None and self.holds_node(exclude, node)
+        if not own:
+            cached = self._safe_cache.get(node)
+            if cached is not None:
+                return cached
+        blocked = [
+            (w.start, w.end) for w in self._nodes[node] if not own or w.holder != exclude
+        ]
+        intervals = _gaps(blocked, self.clearance)
+        if not own:
+            self._safe_cache[node] = intervals
+        return intervals
+
+
+def _overlaps_closed(s1: float, e1: float, s2: float, e2: float) -> bool:
+    # Query filters select windows that overlap or touch the asked span.
+    return s1 <= e2 and s2 <= e1
+
+
+def _gaps(blocked: list[tuple[float, float]], clearance: float) -> SafeIntervals:
+    """Presence intervals between blocked windows (sorted by start), keeping a vehicle's
+    own clearance out of every one of them."""
+    if not blocked:
+        return _FREE
+    los: list[float] = []
+    his: list[float] = []
+    lo = -INF
+    cur_end = -INF
+    for s, e in blocked:
+        if s >= cur_end:
+            # A gap [cur_end, s] of the union; for presence the clearance is shaved off.
+            lo = -INF if cur_end == -INF else cur_end + clearance
+            hi = s - clearance
+            if lo - TIME_EPS <= hi + TIME_EPS and not (cur_end == -INF and s == -INF):
+                los.append(lo)
+                his.append(hi)
+            cur_end = e
+        else:
+            cur_end = max(cur_end, e)
+    if cur_end < INF:
+        los.append(cur_end + clearance)
+        his.append(INF)
+    return SafeIntervals(los, his)

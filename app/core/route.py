@@ -1,0 +1,60 @@
+"""What a planner returns: the steps of a route (the paper's {atime, dtime, tNode, no})
+and how the search went."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["PlanStats", "Route", "Step"]
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """One node visited. `dtime` is None at the goal (parked, no end); `tnode` is True where
+    the vehicle stands still (start, goal, turns, waits). Headings are degrees."""
+
+    node: int
+    atime: float
+    dtime: float | None
+    tnode: bool
+    heading_in: float | None
+    heading_out: float | None
+    arc_in: int | None = None  # index of the arc it arrived on
+
+
+@dataclass(slots=True)
+class PlanStats:
+    algorithm: str
+    heuristic: str
+    heuristic_used: str
+    expanded: int = 0
+    generated: int = 0
+    reopened: int = 0
+    planning_ms: float = 0.0
+    heuristic_warm: bool = True
+
+
+@dataclass(slots=True)
+class Route:
+    agv_id: str
+    steps: list[Step]
+    start_time: float
+    stats: PlanStats
+    #: Window ids this route holds in the table, once committed.
+    window_ids: list[str] = field(default_factory=list)
+
+    @property
+    def arrival_time(self) -> float:
+        return self.steps[-1].atime
+
+    @property
+    def start(self) -> int:
+        return self.steps[0].node
+
+    @property
+    def goal(self) -> int:
+        return self.steps[-1].node
+
+    @property
+    def stops(self) -> int:
+        return sum(1 for s in self.steps if s.tnode)

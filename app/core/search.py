@@ -1,0 +1,98 @@
+"""A generic best-first search (A*) over an environment, in the style of networkx's
+`astar_path` and libMultiRobotPlanning: all search state is local to one call (safe from
+several threads), a counter breaks heap ties, statistics come from hooks.
+
+Costs are lexicographic: time first (compared with the §4 tolerance), then a count (stops
+and turns) so that among equally early routes the calmer one wins. States are reopened
+when a better cost reaches them after expansion, so an admissible but inconsistent
+heuristic still yields an optimal result.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Hashable, Iterable
+from typing import Generic, Protocol, TypeVar
+
+from app.core.kinematics import TIME_EPS
+
+__all__ = ["NoPath", "SearchEnvironment", "SearchHooks", "Successor", "astar"]
+
+K = TypeVar("K", bound=Hashable)
+P = TypeVar("P")
+P_co = TypeVar("P_co", covariant=True)
+
+#: (state key, g in seconds, count of stops and turns, h in seconds, payload of the move)
+Successor = tuple[K, float, int, float, P | None]
+
+
+class NoPath(Exception):
+    """The open list ran dry: no state satisfies the goal."""
+
+
+class SearchEnvironment(Protocol, Generic[K, P_co]):
+    """Supplies start states, the goal test and the successors of a state."""
+
+    def start_states(self) -> Iterable[Successor[K, P_co]]: ...
+
+    def is_goal(self, key: K) -> bool: ...
+
+    def successors(self, key: K, g: float, count: int) -> Iterable[Successor[K, P_co]]: ...
+
+
+class SearchHooks(Protocol):
+    def on_expand(self, key: object, g: float, reopened: bool) -> None: ...
+
+    def on_generate(self, key: object, g: float) -> None: ...
+
+
+def _better(g: float, count: int, old: tuple[float, int]) -> bool:
+    return g < old[0] - TIME_EPS or (g <= old[0] + TIME_EPS and count < old[1])
+
+
+def astar(
+    env: SearchEnvironment[K, P], hooks: SearchHooks
+) -> list[tuple[K, float, P | None]]:
+    """The cheapest path of (state, g, move payload) triples from a start state to a goal."""
+    tie = itertools.count()
+    best: dict[K, tuple[float, int]] = {}
+    parent: dict[K, tuple[K | None, P | None]] = {}
+    expanded: set[K] = set()
+    heap: list[tuple[float, int, float, int, K, tuple[float, int]]] = []
+
+    def push(key: K, g: float, count: int, h: float, came_from: K | None,
+             payload: P | None) -> None:
+        old = best.get(key)
+        if old is not None and not _better(g, count, old):
+            return
+        cost = (g, count)
+        best[key] = cost
+        parent[key] = (came_from, payload)
+        # f rounded to the tolerance so that float noise does not beat the count.
+        heapq.heappush(heap, (round(g + h, 6), count, -g, next(tie), key, cost))
+        hooks.on_generate(key, g)
+
+    for key, g, count, h, payload in env.start_states():
+        push(key, g, count, h, None, payload)
+
+    while heap:
+        *_, key, cost = heapq.heappop(heap)
+        if best[key] is not cost:
+            continue  # superseded by a better entry
+        g, count = cost
+        reopened = key in expanded
+        expanded.add(key)
+        hooks.on_expand(key, g, reopened)
+        if env.is_goal(key):
+            path: list[tuple[K, float, P | None]] = []
+            at: K | None = key
+            while at is not None:
+                came_from, payload = parent[at]
+                path.append((at, best[at][0], payload))
+                at = came_from
+            path.reverse()
+            return path
+        for nkey, ng, ncount, nh, payload in env.successors(key, g, count):
+            push(nkey, ng, ncount, nh, key, payload)
+    raise NoPath
