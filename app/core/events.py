@@ -1,0 +1,60 @@
+"""A per-map log of changes, for the events stream: ids increase, the last N are kept."""
+
+from __future__ import annotations
+
+import threading
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+__all__ = ["Event", "EventLog"]
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    id: int
+    type: str  # route.committed, route.released, progress, hold.added, ...
+    data: object  # a Route, a NodeWindow, an IdleAgv or a plain dict (progress)
+
+
+class EventLog:
+    """Thread-safe; listeners are called (outside the lock) after each append."""
+
+    def __init__(self, keep: int = 1000) -> None:
+        self._events: deque[Event] = deque(maxlen=keep)
+        self._next = 1
+        self._lock = threading.Lock()
+        self._listeners: list[Callable[[Event], None]] = []
+
+    @property
+    def last_id(self) -> int:
+        return self._next - 1
+
+    def append(self, type_: str, data: object) -> Event:
+        with self._lock:
+            event = Event(self._next, type_, data)
+            self._next += 1
+            self._events.append(event)
+            listeners = list(self._listeners)
+        for listener in listeners:
+            listener(event)
+        return event
+
+    def since(self, last_id: int) -> list[Event] | None:
+        """Events after `last_id`, or None if some of them are no longer kept."""
+        with self._lock:
+            if last_id >= self._next - 1:
+                return []
+            oldest = self._events[0].id if self._events else self._next
+            if last_id + 1 < oldest:
+                return None
+            return [e for e in self._events if e.id > last_id]
+
+    def subscribe(self, listener: Callable[[Event], None]) -> None:
+        with self._lock:
+            self._listeners.append(listener)
+
+    def unsubscribe(self, listener: Callable[[Event], None]) -> None:
+        with self._lock:
+            if listener in self._listeners:
+                self._listeners.remove(listener)

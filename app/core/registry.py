@@ -1,0 +1,81 @@
+"""The maps the service holds, each with its fleet. The registry's own lock guards only
+the dictionary: planning on one map never waits for another map."""
+
+from __future__ import annotations
+
+import itertools
+import threading
+import time
+from collections.abc import Callable
+
+from app.core.budget import PlanningBudget
+from app.core.errors import Conflict, InvalidMap, LimitReached, NotFound
+from app.core.fleet import Fleet
+from app.core.graph import WarehouseMap
+from app.core.heuristics import HeuristicCache
+from app.core.kinematics import VehicleProfile
+
+__all__ = ["MapRegistry"]
+
+
+class MapRegistry:
+    def __init__(
+        self,
+        max_maps: int = 100,
+        max_nodes: int = 250_000,
+        max_agvs: int = 10_000,
+        budget: PlanningBudget | None = None,
+        cache: HeuristicCache | None = None,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        self.max_maps = max_maps
+        self.max_nodes = max_nodes
+        self.max_agvs = max_agvs
+        self.budget = budget or PlanningBudget()
+        self.cache = cache or HeuristicCache()
+        self.clock = clock
+        self._fleets: dict[str, Fleet] = {}
+        self._lock = threading.Lock()
+        self._ids = itertools.count(1)
+
+    def check_size(self, node_count: int) -> None:
+        if node_count > self.max_nodes:
+            raise InvalidMap(
+                f"the map has {node_count} nodes; this service takes at most "
+                f"{self.max_nodes} per map"
+            )
+
+    def add(self, wmap: WarehouseMap, profile: VehicleProfile, map_id: str | None = None
+            ) -> Fleet:
+        self.check_size(wmap.node_count)
+        with self._lock:
+            if map_id is None:
+                map_id = next(f"map-{i}" for i in self._ids if f"map-{i}" not in self._fleets)
+            if map_id in self._fleets:
+                raise Conflict(f"a map with id {map_id!r} already exists: DELETE it first "
+                               "or choose another id")
+            if len(self._fleets) >= self.max_maps:
+                raise LimitReached(f"the service already holds {self.max_maps} maps, the "
+                                   "limit: DELETE one first")
+            fleet = Fleet(map_id, wmap, profile, self.cache, self.budget, self.max_agvs,
+                          self.clock)
+            self._fleets[map_id] = fleet
+            return fleet
+
+    def get(self, map_id: str) -> Fleet:
+        fleet = self._fleets.get(map_id)
+        if fleet is None:
+            raise NotFound(f"no map {map_id!r}: GET /v1/maps lists the maps there are")
+        return fleet
+
+    def remove(self, map_id: str) -> Fleet:
+        with self._lock:
+            fleet = self._fleets.pop(map_id, None)
+        if fleet is None:
+            raise NotFound(f"no map {map_id!r}")
+        self.cache.forget_map(fleet.map)
+        return fleet
+
+    def all(self) -> list[Fleet]:
+        with self._lock:
+            return list(self._fleets.values())
