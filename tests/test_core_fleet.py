@@ -38,7 +38,7 @@ def test_waiting_for_a_crossing_vehicle_is_optimal_and_conflict_free() -> None:
 def test_replan_must_start_at_the_parking_node() -> None:
     fl = fleet()
     r = fl.plan("A", 1, 8, 0.0, "E")
-    with pytest.raises(AgvBound, match="bound to node 8 from 7.5"):
+    with pytest.raises(AgvBound, match=r"bound to node 8 from 7\.5"):
         fl.plan("A", 9, 16, 10.0)
     with pytest.raises(AgvBound):
         fl.plan("A", 8, 16, 5.0)
