@@ -1,0 +1,137 @@
+"""Core objects to response schemas (and back): the only place that knows both."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from app.core import Fleet, IdleAgv, Route, VehicleProfile
+from app.core.reservations import NodeWindow
+from app.schemas import (
+    AgvPublic,
+    ArcPublic,
+    MapPublic,
+    NodePublic,
+    PlanStatsPublic,
+    ReservationPublic,
+    RoutePublic,
+    StepPublic,
+    VehiclePublic,
+)
+
+__all__ = [
+    "agv_public",
+    "map_public",
+    "reservation_public",
+    "route_public",
+    "routed_agv_public",
+    "vehicle_public",
+]
+
+
+def _time(t: float) -> float | None:
+    return None if math.isinf(t) else t
+
+
+def vehicle_public(profile: VehicleProfile) -> VehiclePublic:
+    return VehiclePublic(speed=profile.speed, acceleration=profile.acceleration,
+                         deceleration=profile.deceleration,
+                         rotation_time=profile.rotation_time, clearance=profile.clearance)
+
+
+def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
+    wmap = fleet.map
+    body: dict[str, Any] = {
+        "id": fleet.map_id,
+        "kind": "grid" if wmap.kind == "grid" else "graph",
+        "node_count": wmap.node_count,
+        "arc_count": wmap.arc_count,
+        "rows": wmap.rows,
+        "cols": wmap.cols,
+        "spacing": wmap.spacing,
+        "vehicle": vehicle_public(fleet.profile),
+        "agv_count": len(set(fleet.routes) | set(fleet.idle)),
+        "route_count": len(fleet.routes),
+    }
+    if geometry:
+        ids = wmap.node_ids
+        body["nodes"] = [NodePublic(id=ids[i], x=wmap.xs[i], y=wmap.ys[i])
+                         for i in range(wmap.node_count)]
+        lanes: dict[int, list[Any]] = {}
+        for arc in wmap.arcs:
+            lanes.setdefault(arc.lane, []).append(arc)
+        arcs = []
+        for lane in sorted(lanes):
+            group = lanes[lane]
+            first = group[0]
+            arcs.append(ArcPublic(from_=ids[first.tail], to=ids[first.head],
+                                  length=first.length, two_way=len(group) > 1))
+        body["arcs"] = arcs
+        if wmap.kind == "grid":
+            body["blocked_nodes"] = sorted(i + 1 for i in wmap.blocked_nodes)
+    return MapPublic(**body)
+
+
+def route_public(fleet: Fleet, route: Route) -> RoutePublic:
+    wmap = fleet.map
+    ids = wmap.node_ids
+    fmt = wmap.format_heading
+    s = route.stats
+    return RoutePublic(
+        agv_id=route.agv_id,
+        map_id=fleet.map_id,
+        start=ids[route.start],
+        goal=ids[route.goal],
+        start_time=route.start_time,
+        arrival_time=route.arrival_time,
+        steps=[StepPublic(node=ids[st.node], atime=st.atime, dtime=st.dtime, tNode=st.tnode,
+                          heading_in=fmt(st.heading_in),
+                          heading_out=fmt(st.heading_out))
+               for st in route.steps],
+        stats=PlanStatsPublic(algorithm=s.algorithm,
+                              heuristic=s.heuristic,
+                              heuristic_used=s.heuristic_used, expanded=s.expanded,
+                              generated=s.generated, reopened=s.reopened,
+                              planning_ms=round(s.planning_ms, 3),
+                              heuristic_warm=s.heuristic_warm),
+    )
+
+
+def reservation_public(fleet: Fleet, window: NodeWindow) -> ReservationPublic:
+    return ReservationPublic(
+        id=window.id,
+        kind=window.kind,
+        node=fleet.map.node_ids[window.node],
+        agv_id=window.holder,
+        atime=window.atime,
+        dtime=window.dtime,
+        tNode=window.tnode,
+        start=_time(window.start),
+        end=_time(window.end),
+    )
+
+
+def agv_public(fleet: Fleet, idle: IdleAgv) -> AgvPublic:
+    return AgvPublic(
+        agv_id=idle.agv_id,
+        map_id=fleet.map_id,
+        state="idle",
+        node=fleet.map.node_ids[idle.node],
+        heading=fleet.map.format_heading(idle.heading),
+        since=idle.since,
+        reservation_id=idle.window_id,
+    )
+
+
+def routed_agv_public(fleet: Fleet, route: Route) -> AgvPublic:
+    goal = route.steps[-1]
+    parking = route.window_ids[len(route.steps) - 1] if route.window_ids else None
+    return AgvPublic(
+        agv_id=route.agv_id,
+        map_id=fleet.map_id,
+        state="routed",
+        node=fleet.map.node_ids[goal.node],
+        heading=fleet.map.format_heading(goal.heading_in),
+        since=goal.atime,
+        reservation_id=parking,
+    )

@@ -1,0 +1,79 @@
+"""Per-app state and the dependencies the routers share."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Annotated
+
+from fastapi import Depends, Path, Request
+
+from app.api.errors import ApiProblem
+from app.api.streams import EventStreams
+from app.core import Fleet, MapRegistry
+from app.core.graph import NodeId as CoreNodeId
+from app.schemas.common import AgvId as AgvIdType
+from app.settings import Settings
+
+__all__ = [
+    "AgvIdPath",
+    "AppState",
+    "FleetDep",
+    "MapIdPath",
+    "StateDep",
+    "get_fleet",
+    "get_state",
+    "resolve_node",
+]
+
+
+@dataclass
+class AppState:
+    settings: Settings
+    registry: MapRegistry
+    streams: EventStreams = field(default_factory=EventStreams)
+    ready: bool = True
+
+
+def get_state(request: Request) -> AppState:
+    state: AppState = request.app.state.agv
+    return state
+
+
+StateDep = Annotated[AppState, Depends(get_state)]
+
+MapIdPath = Annotated[str, Path(description="The map's id.", examples=["paper-8x8"],
+                                min_length=1, max_length=64)]
+AgvIdPath = Annotated[AgvIdType, Path(description="The AGV's id.", examples=["AGV2"])]
+
+
+def get_fleet(map_id: MapIdPath, state: StateDep) -> Fleet:
+    return state.registry.get(map_id)
+
+
+FleetDep = Annotated[Fleet, Depends(get_fleet)]
+
+
+def resolve_node(fleet: Fleet, raw: CoreNodeId) -> CoreNodeId:
+    """The map's own id for a node a client names: exactly, else `"12"` ↔ `12` (query
+    strings carry only text; JSON may carry either). Raises UnknownNode."""
+    wmap = fleet.map
+    if raw in wmap.index_of:
+        return raw
+    if isinstance(raw, str):
+        text = raw.strip()
+        if text in wmap.index_of:
+            return text
+        if len(text) <= 20:
+            try:
+                number = int(text)
+            except ValueError:
+                number = None
+            if number is not None and number in wmap.index_of:
+                return number
+    elif str(raw) in wmap.index_of:
+        return str(raw)
+    return wmap.node_ids[wmap.index(raw)]  # raises UnknownNode with the core's words
+
+
+def not_found(detail: str) -> ApiProblem:
+    return ApiProblem("not-found", detail)

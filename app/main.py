@@ -1,0 +1,117 @@
+"""The FastAPI app: `create_app(settings)` builds one; `app` is the default instance, with
+the paper's 8×8 grid preloaded as map `paper-8x8` (AGV_DEMO_MAP=false turns that off).
+
+State lives in memory, in the app: run one worker.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import signal
+import threading
+from collections.abc import AsyncIterator, Callable
+from types import FrameType
+from typing import Any
+
+from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
+
+from app.api.deps import AppState
+from app.api.errors import install_error_handlers
+from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
+from app.api.openapi import TAGS, install_openapi
+from app.api.routes import agvs, events, health, maps, reservations, routes, web
+from app.api.routes.health import VERSION
+from app.api.routes.web import STATIC_DIR
+from app.core import HeuristicCache, MapRegistry, PlanningBudget, VehicleProfile, grid_map
+from app.settings import Settings
+
+__all__ = ["DEMO_MAP_ID", "app", "create_app"]
+
+log = logging.getLogger("app")
+
+DEMO_MAP_ID = "paper-8x8"
+
+DESCRIPTION = """\
+Conflict-free, turn-aware route planning for warehouse AGVs over reserved time windows.
+
+Register a map (a grid, a graph or a MovingAI map) with its vehicle profile, then ask for
+routes: each is the earliest-arriving route that conflicts with no window already held
+(node windows with clearance, lanes in both directions, no overtaking) and is committed
+as a set of windows that later routes plan around. Times are seconds on the client's
+clock (the server's Unix clock when left out); node ids are integers or strings.
+
+Errors are RFC 9457 `application/problem+json`; `GET /problems/{slug}` describes each type.
+When the service runs with API keys (`AGV_API_KEYS`), every `/v1` request needs
+`Authorization: Bearer <key>`. State is in memory: the service runs as one process.
+"""
+
+
+def _registry(settings: Settings) -> MapRegistry:
+    return MapRegistry(
+        max_maps=settings.max_maps,
+        max_nodes=settings.max_nodes,
+        max_agvs=settings.max_agvs,
+        budget=PlanningBudget(settings.planning_max_expansions,
+                              settings.planning_max_seconds),
+        cache=HeuristicCache(max_bytes=settings.heuristic_cache_mb * 2**20),
+    )
+
+
+def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
+    """Under a plain `uvicorn app.main:app`, end the event streams on SIGINT/SIGTERM
+    before uvicorn waits for open connections (it would wait for them forever)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous = signal.getsignal(sig)
+        if not callable(previous):
+            continue
+
+        def handler(signum: int, frame: FrameType | None,
+                    previous: Callable[[int, FrameType | None], Any] = previous) -> None:
+            on_signal()
+            previous(signum, frame)
+
+        signal.signal(sig, handler)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    state = AppState(settings=settings, registry=_registry(settings))
+    if settings.demo_map:
+        state.registry.add(grid_map(8, 8), VehicleProfile(), DEMO_MAP_ID)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        state.ready = True
+        state.streams.closed = False
+        _chain_shutdown_signals(state.streams.close_all)
+        yield
+        state.ready = False
+        state.streams.close_all()
+
+    app = FastAPI(
+        title="agv-planner",
+        version=VERSION,
+        summary="Conflict-free route planning for warehouse AGVs",
+        description=DESCRIPTION,
+        openapi_tags=TAGS,
+        license_info={"name": "MIT"},
+        lifespan=lifespan,
+    )
+    app.state.agv = state
+    install_error_handlers(app)
+    for module in (maps, routes, reservations, agvs, events, health, web):
+        app.include_router(module.router)
+    if STATIC_DIR.is_dir():
+        app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    install_openapi(app)
+    # Added last = outermost: the API key is checked before anything else.
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    app.add_middleware(ApiKeyMiddleware, keys=settings.api_keys)
+    return app
+
+
+app = create_app()

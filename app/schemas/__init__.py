@@ -1,0 +1,65 @@
+"""pydantic v2 request (`XCreate`) and response (`XPublic`) schemas of the v1 API.
+
+The core never sees these: the routers convert at the edge.
+"""
+
+from app.schemas.agvs import AgvCreate, AgvList, AgvPublic, ProgressCreate, ProgressPublic
+from app.schemas.events import AgvRemovedData, ResetData
+from app.schemas.health import HealthPublic, ProblemTypePublic, ReadyPublic
+from app.schemas.maps import (
+    ArcCreate,
+    ArcPublic,
+    GridCreate,
+    MapCreate,
+    MapList,
+    MapPublic,
+    MovingAICreate,
+    NodeCreate,
+    NodePublic,
+    VehicleCreate,
+    VehiclePublic,
+)
+from app.schemas.problems import FieldError, Problem, ValidationProblem
+from app.schemas.reservations import ReservationCreate, ReservationList, ReservationPublic
+from app.schemas.routes import (
+    PlanStatsPublic,
+    RouteCreate,
+    RouteList,
+    RoutePublic,
+    StepPublic,
+)
+
+__all__ = [
+    "AgvCreate",
+    "AgvList",
+    "AgvPublic",
+    "AgvRemovedData",
+    "ArcCreate",
+    "ArcPublic",
+    "FieldError",
+    "GridCreate",
+    "HealthPublic",
+    "MapCreate",
+    "MapList",
+    "MapPublic",
+    "MovingAICreate",
+    "NodeCreate",
+    "NodePublic",
+    "PlanStatsPublic",
+    "Problem",
+    "ProblemTypePublic",
+    "ProgressCreate",
+    "ProgressPublic",
+    "ReadyPublic",
+    "ReservationCreate",
+    "ReservationList",
+    "ReservationPublic",
+    "ResetData",
+    "RouteCreate",
+    "RouteList",
+    "RoutePublic",
+    "StepPublic",
+    "ValidationProblem",
+    "VehicleCreate",
+    "VehiclePublic",
+]

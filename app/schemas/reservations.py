@@ -1,0 +1,51 @@
+"""Reservations: the node windows the planner works around, and direct holds."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from app.schemas.common import AgvId, NodeId, Time
+
+__all__ = ["ReservationCreate", "ReservationList", "ReservationPublic"]
+
+
+class ReservationCreate(BaseModel):
+    """A direct hold of a node for exactly `[start, end]` (no clearance added)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"agv_id": "forklift-3", "node": 20, "start": 10.0,
+                                         "end": 25.0}]},
+    )
+
+    agv_id: AgvId = Field(description="Who holds it (a vehicle, a forklift, a crew).")
+    node: NodeId
+    start: Time | None = Field(None, description="Default: now on the server's clock.")
+    end: Time | None = Field(None, description="Null or absent: no end.")
+
+
+class ReservationPublic(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"id": "r-17", "kind": "route", "node": 4, "agv_id": "AGV1", "atime": 3.0,
+                 "dtime": 3.0, "tNode": False, "start": 2.5, "end": 3.5}
+            ]
+        }
+    )
+
+    id: str
+    kind: Literal["route", "idle", "hold"]
+    node: NodeId
+    agv_id: str = Field(description="The holder.")
+    atime: float | None = Field(description="Routes only: the vehicle's arrival.")
+    dtime: float | None = Field(description="Routes only: its departure (null at the goal).")
+    tNode: bool | None = Field(description="Routes only: stopped there.")
+    start: float | None = Field(description="Held from (clearance included); null: always.")
+    end: float | None = Field(description="Held until; null: no end.")
+
+
+class ReservationList(BaseModel):
+    items: list[ReservationPublic]

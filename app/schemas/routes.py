@@ -1,0 +1,95 @@
+"""Routes: the planning request and the committed (or dry-run) route."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from app.schemas.common import AgvId, Heading, NodeId, Time
+
+__all__ = ["PlanStatsPublic", "RouteCreate", "RouteList", "RoutePublic", "StepPublic"]
+
+ROUTE_EXAMPLE: dict[str, Any] = {"agv_id": "AGV2", "start": 1, "goal": 8, "start_time": 0.0,
+                 "start_heading": "E", "algorithm": "sipp", "heuristic": "exact",
+                 "dry_run": False}
+
+Algorithm = Literal["sipp", "paper"]
+HeuristicName = Literal["exact", "paper", "manhattan", "euclidean"]
+
+
+class RouteCreate(BaseModel):
+    """Plan a route for one AGV (and commit it, unless `dry_run`)."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [ROUTE_EXAMPLE]})
+
+    agv_id: AgvId
+    start: NodeId
+    goal: NodeId
+    start_time: Time | None = Field(
+        None, description="Default: now on the server's clock (Unix seconds).")
+    start_heading: Heading | None = Field(
+        None, description="Absent or null: any heading, no rotation needed; for an AGV "
+        "that already holds a route, absent means the heading it arrived with.")
+    algorithm: Algorithm = Field(
+        "sipp", description="`sipp`: complete and optimal; `paper`: the paper's greedy "
+        "rules, for comparison (its routes are validated before commit).")
+    heuristic: HeuristicName = "exact"
+    dry_run: bool = Field(False, description="Plan without committing (answers 200).")
+
+
+class StepPublic(BaseModel):
+    """One node visited: the paper's {atime, dtime, tNode}, plus the headings."""
+
+    node: NodeId
+    atime: float = Field(description="Arrival time, s.")
+    dtime: float | None = Field(description="Departure time, s; null at the goal (parked).")
+    tNode: bool = Field(description="Stopped at this node (start, goal, turn or wait).")
+    heading_in: Heading | None
+    heading_out: Heading | None
+
+
+class PlanStatsPublic(BaseModel):
+    algorithm: Algorithm
+    heuristic: HeuristicName
+    heuristic_used: str = Field(description="The form that ran (a fallback says so).")
+    expanded: int
+    generated: int
+    reopened: int
+    planning_ms: float
+    heuristic_warm: bool = Field(description="The heuristic table was cached already.")
+
+
+class RoutePublic(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"agv_id": "AGV2", "map_id": "paper-8x8", "start": 1, "goal": 8,
+                 "start_time": 0.0, "arrival_time": 7.5,
+                 "steps": [
+                     {"node": 1, "atime": 0.0, "dtime": 0.0, "tNode": True,
+                      "heading_in": None, "heading_out": "E"},
+                     {"node": 2, "atime": 1.25, "dtime": 1.25, "tNode": False,
+                      "heading_in": "E", "heading_out": "E"},
+                     {"node": 8, "atime": 7.5, "dtime": None, "tNode": True,
+                      "heading_in": "E", "heading_out": None},
+                 ],
+                 "stats": {"algorithm": "sipp", "heuristic": "exact",
+                           "heuristic_used": "exact", "expanded": 2, "generated": 16,
+                           "reopened": 0, "planning_ms": 0.4, "heuristic_warm": True}}
+            ]
+        }
+    )
+
+    agv_id: str
+    map_id: str
+    start: NodeId
+    goal: NodeId
+    start_time: float
+    arrival_time: float
+    steps: list[StepPublic]
+    stats: PlanStatsPublic
+
+
+class RouteList(BaseModel):
+    items: list[RoutePublic]
