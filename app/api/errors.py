@@ -4,6 +4,7 @@ core errors to them, and the exception handlers (FastAPI's own 404/405/422 inclu
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from http import HTTPStatus
@@ -191,14 +192,37 @@ _HTTP_SLUGS = {401: "unauthorized", 403: "forbidden", 404: "not-found",
                422: "invalid-request", 503: "not-ready"}
 
 
+def _allowed_methods(request: Request) -> str:
+    """Every method the OpenAPI document has on this path (Starlette's 405 names only the
+    methods of the first route that matched the path)."""
+    app = request.app
+    table: list[tuple[re.Pattern[str], set[str]]] | None = getattr(
+        app.state, "allow_table", None)
+    if table is None:
+        table = []
+        for template, item in app.openapi().get("paths", {}).items():
+            pattern = re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(template))
+            table.append((re.compile(f"^{pattern}$"), {m.upper() for m in item}))
+        app.state.allow_table = table
+    methods: set[str] = set()
+    for pattern, found in table:
+        if pattern.match(request.url.path):
+            methods |= found
+    return ", ".join(sorted(methods))
+
+
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     slug = _HTTP_SLUGS.get(exc.status_code, "http-error")
     detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
     if exc.status_code == 404 and detail == "Not Found":
         detail = f"there is no {request.url.path!r} here: GET /docs lists the endpoints"
-    elif exc.status_code == 405:
-        allow = (exc.headers or {}).get("Allow") or (exc.headers or {}).get("allow")
+    headers = dict(exc.headers or {})
+    if exc.status_code == 405:
+        allow = _allowed_methods(request)
+        if allow:
+            headers = {k: v for k, v in headers.items() if k.lower() != "allow"}
+            headers["Allow"] = allow
         detail = f"{request.method} is not allowed on {request.url.path!r}" + (
             f"; allowed: {allow}" if allow else "")
     title = None
@@ -207,7 +231,7 @@ async def _http_error(request: Request, exc: Exception) -> JSONResponse:
             title = HTTPStatus(exc.status_code).phrase
         except ValueError:
             title = "HTTP error"
-    return problem_response(slug, detail, exc.status_code, request.url.path, exc.headers,
+    return problem_response(slug, detail, exc.status_code, request.url.path, headers,
                             title=title)
 
 

@@ -12,14 +12,13 @@ from app.api.errors import ApiProblem
 from app.api.openapi import problems
 from app.core.reservations import NodeWindow
 from app.schemas import ReservationCreate, ReservationList, ReservationPublic
-from app.schemas.common import MAX_ABS_TIME
+from app.schemas.common import Time
 
 router = APIRouter(prefix="/v1/maps/{map_id}/reservations", tags=["reservations"])
 
 ReservationIdPath = Annotated[str, Path(description="A reservation id (`r-17`).",
                                         min_length=1, max_length=64)]
-QueryTime = Annotated[float | None, Query(ge=-MAX_ABS_TIME, le=MAX_ABS_TIME,
-                                          allow_inf_nan=False)]
+QueryTime = Annotated[Time | None, Query(description="Seconds on the map's clock.")]
 
 
 @router.get(
@@ -38,8 +37,8 @@ def list_reservations(
     fleet: FleetDep,
     node: Annotated[str | None, Query(max_length=128, description="A node id.")] = None,
     agv_id: Annotated[str | None, Query(max_length=128, description="A holder.")] = None,
-    start: Annotated[float | None, QueryTime] = None,
-    end: Annotated[float | None, QueryTime] = None,
+    start: QueryTime = None,
+    end: QueryTime = None,
 ) -> ReservationList:
     node_id = None if node is None else resolve_node(fleet, node)
     windows = fleet.windows(node_id, agv_id, start, end)

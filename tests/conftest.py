@@ -1,0 +1,117 @@
+"""Shared fixtures of the service tests: an app with chosen settings, a TestClient, and a
+real uvicorn (in a thread, or as a subprocess) on a free port."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+import subprocess
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+import uvicorn
+from fastapi import FastAPI
+from fastapi.testclient import TestClient
+
+from app.cli import Server
+from app.main import create_app
+from app.settings import Settings
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The settings tests start from: the environment of whoever runs them does not leak in.
+BASE: dict[str, Any] = {"api_keys": [], "demo_map": True, "host": "127.0.0.1", "port": 8000}
+
+
+def make_app(**overrides: Any) -> FastAPI:
+    return create_app(Settings(**{**BASE, **overrides}))
+
+
+@pytest.fixture
+def app_factory() -> Callable[..., FastAPI]:
+    return make_app
+
+
+@pytest.fixture
+def client() -> Iterator[TestClient]:
+    with TestClient(make_app()) as c:
+        yield c
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_healthy(url: str, timeout: float = 30.0,
+                 proc: subprocess.Popen[Any] | None = None) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc is not None and proc.poll() is not None:
+            raise RuntimeError(f"the server exited with {proc.returncode}")
+        with contextlib.suppress(httpx.HTTPError):
+            if httpx.get(f"{url}/healthz", timeout=1.0).status_code == 200:
+                return
+        time.sleep(0.05)
+    raise RuntimeError(f"{url}/healthz did not answer within {timeout} s")
+
+
+@contextlib.contextmanager
+def threaded_server(app: FastAPI) -> Iterator[str]:
+    """uvicorn serving `app` in a thread of this process (so the test can reach its state)."""
+    port = free_port()
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning")
+    server = Server(config, app)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    url = f"http://127.0.0.1:{port}"
+    try:
+        wait_healthy(url)
+        yield url
+    finally:
+        server.should_exit = True
+        thread.join(timeout=15)
+
+
+def server_env(**env: str) -> dict[str, str]:
+    """This environment without AGV_* settings, plus `env`."""
+    base = {k: v for k, v in os.environ.items() if not k.startswith("AGV_")}
+    venv_bin = str(ROOT / ".venv" / "bin")
+    base["PATH"] = venv_bin + os.pathsep + base.get("PATH", "")
+    base.update(env)
+    return base
+
+
+@contextlib.contextmanager
+def subprocess_server(cmd: list[str], port: int, env: dict[str, str],
+                      timeout: float = 30.0) -> Iterator[tuple[str, subprocess.Popen[str]]]:
+    """`cmd` as a process (its output to a temporary file, shown if it fails to start)."""
+    log = tempfile.TemporaryFile(mode="w+")
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                            text=True)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        try:
+            wait_healthy(url, timeout, proc)
+        except RuntimeError:
+            proc.kill()
+            proc.wait(timeout=10)
+            log.seek(0)
+            pytest.fail(f"{' '.join(cmd)} did not come up: {log.read()[-2000:]}")
+        yield url, proc
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        log.close()
