@@ -14,7 +14,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -46,44 +45,57 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-@contextmanager
-def serve(**env_extra: str) -> Iterator[str]:
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if k != "AGV_API_KEYS"} | env_extra
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "uvicorn", APP, "--host", "127.0.0.1", "--port", str(port),
-         "--log-level", "warning", "--timeout-graceful-shutdown", "1"],
-        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-    )
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 30
-    try:
+class Server:
+    """A uvicorn subprocess serving the app; `wait()` blocks until it answers /healthz."""
+
+    def __init__(self, **env_extra: str) -> None:
+        port = _free_port()
+        env = {k: v for k, v in os.environ.items() if k != "AGV_API_KEYS"} | env_extra
+        self.url = f"http://127.0.0.1:{port}"
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "uvicorn", APP, "--host", "127.0.0.1", "--port", str(port),
+             "--log-level", "warning", "--timeout-graceful-shutdown", "1"],
+            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        )
+
+    def wait(self) -> str:
+        deadline = time.monotonic() + 30
         while True:
-            if proc.poll() is not None:
-                err = proc.stderr.read() if proc.stderr else ""
-                pytest.fail(f"uvicorn exited with {proc.returncode}: {err}")
+            if self.proc.poll() is not None:
+                err = self.proc.stderr.read() if self.proc.stderr else ""
+                pytest.fail(f"uvicorn exited with {self.proc.returncode}: {err}")
             try:
-                if httpx.get(f"{url}/healthz", timeout=1).status_code == 200:
-                    break
+                if httpx.get(f"{self.url}/healthz", timeout=1).status_code == 200:
+                    return self.url
             except httpx.HTTPError:
                 pass
             if time.monotonic() > deadline:
                 pytest.fail("uvicorn did not answer /healthz within 30 s")
             time.sleep(0.1)
-        yield url
-    finally:
-        proc.terminate()
+
+    def stop(self) -> None:
+        self.proc.terminate()
         try:
-            proc.wait(timeout=5)
+            self.proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            self.proc.kill()
+            self.proc.wait()
 
 
 @pytest.fixture(scope="module")
-def server() -> Iterator[str]:
-    with serve() as url:
-        yield url
+def servers() -> Iterator[dict[str, Server]]:
+    """An open service and one with API keys, started side by side."""
+    both = {"open": Server(), "keyed": Server(AGV_API_KEYS="k-right,k-other")}
+    try:
+        yield both
+    finally:
+        for s in both.values():
+            s.stop()
+
+
+@pytest.fixture(scope="module")
+def server(servers: dict[str, Server]) -> str:
+    return servers["open"].wait()
 
 
 @pytest.fixture(scope="module")
@@ -276,32 +288,32 @@ def test_page_requests_draws_animates_and_updates_live(server: str, browser: Any
     ctx2.close()
 
 
-def test_page_asks_for_an_api_key(browser: Any) -> None:
-    with serve(AGV_API_KEYS="k-right,k-other") as url:
-        ctx, page, _ = open_page(browser, f"{url}/")
-        dialog = page.locator("#key-dialog")
-        dialog.wait_for(state="visible", timeout=10_000)
-        assert "API key" in page.inner_text("#key-reason")
-        page.screenshot(path=str(ARTIFACTS / "web-api-key.png"))
-        page.fill("#key-input", "k-wrong")
-        page.keyboard.press("Enter")
-        page.wait_for_function(
-            "document.querySelector('#key-dialog').open && "
-            "document.querySelector('#key-reason').textContent.includes('refused')")
-        page.fill("#key-input", "k-right")
-        page.keyboard.press("Enter")
-        wait_ready(page)  # the map loads and the events stream (?access_token=) is live
-        assert page.input_value("#map-select") == "paper-8x8"
-        assert page.evaluate("sessionStorage.getItem('agv-planner.api-key')") == "k-right"
-        # The key goes with the form's request too.
-        page.fill("#f-agv", "K1")
-        page.fill("#f-start", "1")
-        page.fill("#f-goal", "3")
-        page.fill("#f-time", "0")
-        page.click("#f-submit")
-        page.wait_for_selector(".result--ok", timeout=10_000)
-        page.wait_for_selector('#events li[data-type="route.committed"]', timeout=10_000)
-        ctx.close()
+def test_page_asks_for_an_api_key(servers: dict[str, Server], browser: Any) -> None:
+    url = servers["keyed"].wait()
+    ctx, page, _ = open_page(browser, f"{url}/")
+    dialog = page.locator("#key-dialog")
+    dialog.wait_for(state="visible", timeout=10_000)
+    assert "API key" in page.inner_text("#key-reason")
+    page.screenshot(path=str(ARTIFACTS / "web-api-key.png"))
+    page.fill("#key-input", "k-wrong")
+    page.keyboard.press("Enter")
+    page.wait_for_function(
+        "document.querySelector('#key-dialog').open && "
+        "document.querySelector('#key-reason').textContent.includes('refused')")
+    page.fill("#key-input", "k-right")
+    page.keyboard.press("Enter")
+    wait_ready(page)  # the map loads and the events stream (?access_token=) is live
+    assert page.input_value("#map-select") == "paper-8x8"
+    assert page.evaluate("sessionStorage.getItem('agv-planner.api-key')") == "k-right"
+    # The key goes with the form's request too.
+    page.fill("#f-agv", "K1")
+    page.fill("#f-start", "1")
+    page.fill("#f-goal", "3")
+    page.fill("#f-time", "0")
+    page.click("#f-submit")
+    page.wait_for_selector(".result--ok", timeout=10_000)
+    page.wait_for_selector('#events li[data-type="route.committed"]', timeout=10_000)
+    ctx.close()
 
 
 # -- the 161×63 warehouse map with 100 routes -----------------------------------------------------

@@ -504,13 +504,16 @@
     const layer = $('#layer-routes');
     layer.style.setProperty('--rw', `${Math.min(7, Math.max(1.6, px * 0.1)).toFixed(2)}px`);
     layer.style.setProperty('--rws', `${Math.min(10, Math.max(3.2, px * 0.16)).toFixed(2)}px`);
-    const endK = Math.max(1, 7 / (px * 0.28));
+    const endK = Math.min(16, Math.max(7, px * 0.28)) / (px * 0.28);
     layer.style.setProperty('--k', endK.toFixed(3));
-    $('#layer-holds').style.setProperty('--k', Math.max(1, 8 / (px * 0.72)).toFixed(3));
-    const k = Math.max(1, 10 / (px * 0.54));
+    $('#layer-holds').style.setProperty('--k', (Math.min(40, Math.max(8, px * 0.72)) / (px * 0.72)).toFixed(3));
+    // Idle AGVs' names: at most 12.5 px (moving ones scale with their marker)
+    $('#layer-holds').style.setProperty('--fs', `${r3(Math.min(S.geo.U * 0.26, 12.5 / pxPerUnit()))}px`);
+    const k = Math.min(30, Math.max(10, px * 0.54)) / (px * 0.54);
     $('#layer-agvs').classList.toggle('tiny', px < 18);
     $('#layer-holds').classList.toggle('tiny', px < 18);
     if (Math.abs(k - markerK) > 1e-3) { markerK = k; placeAgvs(); }
+    $('#layer-holds').style.setProperty('--idle-k', (Math.min(34, Math.max(8, px * 0.68)) / (px * 0.68)).toFixed(3));
   }
   function applyView() {
     const v = S.view;
@@ -629,8 +632,9 @@
     if (px < 16) { layer.innerHTML = ''; return; }
     const v = S.view; const pad = g.U;
     const out = [];
-    const fs = r3(g.U * (px > 40 ? 0.2 : 0.24));
-    const dy = r3(px > 40 ? -g.U * 0.3 : 0);
+    const ppu = pxPerUnit();
+    const fs = r3(Math.min(g.U * (px > 40 ? 0.2 : 0.24), 13 / ppu)); // at most 13 px
+    const dy = r3(px > 40 ? -Math.min(g.U * 0.3, 17 / ppu) : 0);
     for (let i = 0; i < g.ids.length && out.length < 4000; i++) {
       const x = g.xs[i]; const y = -g.ys[i];
       if (x < v.x - pad || x > v.x + v.w + pad || y < v.y - pad || y > v.y + v.h + pad) continue;
@@ -936,7 +940,7 @@
     for (const a of only || agvEls.values()) {
       const at = agvAt(a.item, S.time);
       if (!at) { a.el.setAttribute('display', 'none'); continue; }
-      a.el.setAttribute('transform', `translate(${r3(at.x)} ${r3(at.y)})${markerK > 1 ? ` scale(${r3(markerK)})` : ''}`);
+      a.el.setAttribute('transform', `translate(${r3(at.x)} ${r3(at.y)})${markerK !== 1 ? ` scale(${r3(markerK)})` : ''}`);
       a.rot.setAttribute('transform', `rotate(${r3(-at.h)})`);
       const cls = `agv agv--${at.state}${S.selAgv && S.selAgv !== a.item.agv_id ? ' dim' : ''}`;
       if (cls !== a.cls) { a.el.setAttribute('class', cls); a.cls = cls; }
@@ -951,7 +955,9 @@
       case 'parked': return `parked at node ${at.node} since ${fmtT(rt.arrival_time)}`;
       case 'waiting': return `waiting at node ${at.node}`;
       case 'rotating': return `rotating at node ${at.node}`;
-      default: return at.from !== undefined ? `moving ${at.from} → ${at.to}` : `passing node ${at.node}`;
+      default:
+        if (at.from !== undefined) return `moving ${at.from} → ${at.to}`;
+        return String(at.node) === String(rt.steps[0].node) ? `leaving node ${at.node}` : `passing node ${at.node}`;
     }
   }
 
@@ -1275,7 +1281,7 @@
     // Axis on top (drawn last so rows scroll under it)
     out.push(`<rect class="g-axis-bg" x="0" y="0" width="${W}" height="${GANTT.axisH}"/><line class="g-axis" x1="0" x2="${W}" y1="${GANTT.axisH - 0.5}" y2="${GANTT.axisH - 0.5}"/>`);
     out.push(`<text class="g-tick-label" x="${plotL - 8}" y="${GANTT.axisH / 2 + 4}" style="text-anchor:end">node</text>`);
-    for (const t of ticks) out.push(`<text class="g-tick-label" x="${gx(t).toFixed(1)}" y="${GANTT.axisH / 2 + 4}">${esc(fmtT(Math.round(t / step) * step).replace(/\.00 s$/, ' s'))}</text>`);
+    for (const t of ticks) if (gx(t) > plotL + 16) out.push(`<text class="g-tick-label" x="${gx(t).toFixed(1)}" y="${GANTT.axisH / 2 + 4}">${esc(fmtT(Math.round(t / step) * step).replace(/\.00 s$/, ' s'))}</text>`);
     out.push(`<g id="g-cursor"><line class="g-cursor" x1="0" x2="0" y1="${GANTT.axisH - 6}" y2="${H}"/><path class="g-cursor-head" d="M-5 ${GANTT.axisH - 8}h10l-5 6z"/></g>`);
     svgEl.innerHTML = out.join('');
     svgEl.dataset.bars = String(bars);
@@ -1494,7 +1500,11 @@
           const r = await api('GET', mapPath());
           if (seq !== S.loadSeq || S.es !== es) return;
           if (r.ok) openEvents(S.lastEventId);
-          else setLive('off', `offline (${r.status || 'no answer'})`);
+          else if (r.status === 404) { // the map is gone: show another one
+            toast(`Map ${S.mapId} is no longer there.`, true);
+            await loadMapList();
+            loadMap(wantedMap() === S.mapId ? (S.maps[0] && S.maps[0].id) || null : wantedMap());
+          } else setLive('off', `offline (${r.status || 'no answer'})`);
         }, delay);
       } else {
         setLive('wait', 'reconnecting');
