@@ -178,3 +178,10 @@ def test_async_transport_works() -> None:
             return (await c.get("/v1/maps")).status_code
 
     assert asyncio.run(main()) == 200
+
+
+def test_a_body_that_is_not_text(client: TestClient) -> None:
+    r = client.post("/v1/maps", content=b"\xff\xfe\x00", headers={
+        "content-type": "application/json"})
+    body = assert_problem(r, 422, "validation-error")
+    assert body["errors"][0]["loc"] == ["body"]

@@ -213,6 +213,11 @@ def _allowed_methods(request: Request) -> str:
 
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
+    if exc.status_code == 400 and exc.detail == "There was an error parsing the body":
+        # FastAPI's answer to a body that is not even text; invalid JSON is a 422 there.
+        msg = "the body is not valid JSON (UTF-8 text)"
+        return problem_response("validation-error", f"body: {msg}", 422, request.url.path,
+                                errors=[{"loc": ["body"], "msg": msg, "type": "json_invalid"}])
     slug = _HTTP_SLUGS.get(exc.status_code, "http-error")
     detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
     if exc.status_code == 404 and detail == "Not Found":
