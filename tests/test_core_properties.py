@@ -9,8 +9,8 @@
    the §4 rules, not with the core's code), and every failed operation leaves the table
    exactly as it was.
 3. Every heuristic gives the same arrival.
-4. (xfail, a known bug) The heuristic cache is not fooled by a map that reuses a freed
-   map's ``id()``.
+4. The heuristic cache is not fooled by a map that reuses a freed map's ``id()`` (it once
+   keyed tables by ``id()``; maps now carry a process-unique ``uid``).
 
 All times are multiples of 0.25 s (the reference's grid step) under both profiles.
 """
@@ -524,10 +524,6 @@ def test_operation_sequences_keep_the_table_conflict_free(
 # ------------------------------------------------------------------ heuristic cache
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "HeuristicCache keys tables by id(map): a map that gets the id of a freed one is "
-    "planned with the freed map's exact heuristic (inadmissible there), so sipp returns a "
-    "later arrival than the optimum"))
 def test_heuristic_cache_survives_a_reused_map_id() -> None:
     def arrival(wmap: WarehouseMap, cache: HeuristicCache) -> float:
         return fleet(wmap, PAPER_PROFILE, cache).plan(

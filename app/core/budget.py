@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from app.core.errors import PlanningBudgetExceeded
@@ -22,8 +23,15 @@ class BudgetedCounter:
     """Counts expansions (stopped states only; run cursors are counted apart) and
     generated states, and ends the search when the budget is spent."""
 
-    def __init__(self, budget: PlanningBudget) -> None:
+    def __init__(
+        self, budget: PlanningBudget, probe: Callable[[], None] | None = None,
+        probe_after: int = 3000,
+    ) -> None:
         self.budget = budget
+        # A check that may end a long search early (it raises), run once after
+        # `probe_after` pops: cheap searches never pay for it.
+        self.probe = probe
+        self.probe_after = probe_after
         self.started = time.perf_counter()
         self.expanded = 0
         self.popped = 0
@@ -35,6 +43,8 @@ class BudgetedCounter:
 
     def on_expand(self, key: object, g: float, reopened: bool) -> None:
         self.popped += 1
+        if self.popped == self.probe_after and self.probe is not None:
+            self.probe()
         if isinstance(key, tuple):
             self.expanded += 1
             self.reopened += reopened

@@ -8,6 +8,7 @@ travel in degrees counter-clockwise from +x.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ NodeId = int | str
 #: Grid headings by name, degrees counter-clockwise from +x (east). N points to row 0.
 GRID_HEADINGS: dict[str, float] = {"E": 0.0, "N": 90.0, "W": 180.0, "S": 270.0}
 _LENGTH_SLACK = 1e-9
+_MAP_UIDS = itertools.count(1)  # never reused, unlike id()
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,8 +77,11 @@ class WarehouseMap:
     lane_count: int = field(init=False)
     axis_aligned: bool = field(init=False)
     min_arc_length: float = field(init=False)
+    #: Unique for the life of the process: caches key on it.
+    uid: int = field(init=False)
 
     def __post_init__(self) -> None:
+        self.uid = next(_MAP_UIDS)
         self.index_of = {node_id: i for i, node_id in enumerate(self.node_ids)}
         n = len(self.node_ids)
         self.out_arcs = [[] for _ in range(n)]

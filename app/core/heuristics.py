@@ -194,7 +194,7 @@ class HeuristicCache:
         self, wmap: WarehouseMap, profile: VehicleProfile, name: str, target: int
     ) -> tuple[HeuristicTable, bool]:
         """The table and whether it came from the cache (warm)."""
-        key = (id(wmap), profile, name, target)
+        key = (wmap.uid, profile, name, target)
         with self._lock:
             table = self._tables.get(key)
             if table is not None:
@@ -206,7 +206,7 @@ class HeuristicCache:
         if name == "exact" and graph is None:
             graph = _ExactGraph(wmap, profile)
             with self._lock:
-                self._graphs[(id(wmap), profile)] = graph
+                self._graphs[(wmap.uid, profile)] = graph
         table = build_table(wmap, profile, name, target, graph)
         with self._lock:
             if key not in self._tables:
@@ -218,9 +218,9 @@ class HeuristicCache:
         return table, False
 
     def forget_map(self, wmap: WarehouseMap) -> None:
-        """Drop every table of a map (it was deleted): `id()` may be reused afterwards."""
+        """Drop every table of a map (it was deleted)."""
         with self._lock:
-            for key in [k for k in self._tables if k[0] == id(wmap)]:
+            for key in [k for k in self._tables if k[0] == wmap.uid]:
                 self._bytes -= self._tables.pop(key).nbytes
-            for gkey in [k for k in self._graphs if k[0] == id(wmap)]:
+            for gkey in [k for k in self._graphs if k[0] == wmap.uid]:
                 del self._graphs[gkey]

@@ -69,8 +69,17 @@ def plan_route(
         raise InvalidRequest(f"heuristic must be one of {', '.join(HEURISTICS)}")
     if not math.isfinite(start_time):
         raise InvalidRequest("start_time must be a finite number of seconds")
-    counter = BudgetedCounter(budget)
     latest = _start_latest(wmap, table, agv_id, start, start_time)
+
+    def probe() -> None:
+        if not _reachable(wmap, table, agv_id, start, goal, start_time):
+            raise NoRoute(
+                f"no conflict-free route from {wmap.node_ids[start]!r} to "
+                f"{wmap.node_ids[goal]!r}: vehicles parked or idle for good (or holds with no "
+                "end) wall the goal off; release or move one of them first"
+            )
+
+    counter = BudgetedCounter(budget, probe)
     table_h, warm = cache.get(wmap, profile, heuristic, goal)
     env: Any
     if algorithm == "sipp":
@@ -96,6 +105,33 @@ def plan_route(
             + "; ".join(conflicts)
         )
     return route
+
+
+def _reachable(
+    wmap: WarehouseMap, table: ReservationTable, agv_id: str, start: int, goal: int,
+    start_time: float,
+) -> bool:
+    """Whether the goal can be reached at all once nodes held for good (from before the
+    start time on, by someone else) are taken as walls."""
+    walls = {
+        w.node for w in table.node_windows()
+        if w.end == math.inf and w.holder != agv_id
+        and w.start <= start_time + table.clearance + TIME_EPS
+    }
+    if goal in walls:
+        return False
+    seen = {start}
+    frontier = [start]
+    while frontier:
+        node = frontier.pop()
+        if node == goal:
+            return True
+        for a in wmap.out_arcs[node]:
+            head = wmap.arcs[a].head
+            if head not in seen and head not in walls:
+                seen.add(head)
+                frontier.append(head)
+    return False
 
 
 def _no_route_detail(

@@ -232,6 +232,18 @@ class ReservationTable:
             if w.holder != exclude and w.end > start - TIME_EPS:
                 yield w
 
+    def lane_windows_from(
+        self, lane: int, start: float, exclude: str | None = None
+    ) -> Iterator[LaneWindow]:
+        """Lane windows of other holders that end after `start`, by their start."""
+        bucket = self._lanes.get(lane)
+        if bucket is None:
+            return
+        earliest = start - self._lane_longest[lane] - TIME_EPS
+        for w in bucket.irange_key(earliest, None):
+            if w.holder != exclude and w.end > start - TIME_EPS:
+                yield w
+
     def has_lane_windows(self, lane: int) -> bool:
         return lane in self._lanes
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import math
 from collections.abc import Hashable, Iterable
 from typing import Generic, Protocol, TypeVar
 
@@ -52,14 +53,20 @@ def _better(g: float, count: int, old: tuple[float, int]) -> bool:
 
 
 def astar(
-    env: SearchEnvironment[K, P], hooks: SearchHooks
+    env: SearchEnvironment[K, P], hooks: SearchHooks, tie_budget: int = 2000
 ) -> list[tuple[K, float, P | None]]:
-    """The cheapest path of (state, g, move payload) triples from a start state to a goal."""
+    """The cheapest path of (state, g, move payload) triples from a start state to a goal.
+
+    Among equal f the deeper entry goes first, which dives through the plateaus that waiting
+    creates. Once a goal is reached, up to `tie_budget` more entries of the same f are
+    looked at for an equally early goal with fewer stops and turns (counts never decrease
+    along a path, so entries with a count no lower than the goal's are skipped).
+    """
     tie = itertools.count()
     best: dict[K, tuple[float, int]] = {}
     parent: dict[K, tuple[K | None, P | None]] = {}
     expanded: set[K] = set()
-    heap: list[tuple[float, int, float, int, K, tuple[float, int]]] = []
+    heap: list[tuple[float, float, int, int, K, tuple[float, int]]] = []
 
     def push(key: K, g: float, count: int, h: float, came_from: K | None,
              payload: P | None) -> None:
@@ -69,30 +76,47 @@ def astar(
         cost = (g, count)
         best[key] = cost
         parent[key] = (came_from, payload)
-        # f rounded to the tolerance so that float noise does not beat the count.
-        heapq.heappush(heap, (round(g + h, 6), count, -g, next(tie), key, cost))
+        # f rounded to the tolerance so that float noise does not decide ties.
+        heapq.heappush(heap, (round(g + h, 6), -g, count, next(tie), key, cost))
         hooks.on_generate(key, g)
 
     for key, g, count, h, payload in env.start_states():
         push(key, g, count, h, None, payload)
 
+    def path_to(key: K) -> list[tuple[K, float, P | None]]:
+        path: list[tuple[K, float, P | None]] = []
+        at: K | None = key
+        while at is not None:
+            came_from, payload = parent[at]
+            path.append((at, best[at][0], payload))
+            at = came_from
+        path.reverse()
+        return path
+
+    goal: list[tuple[K, float, P | None]] | None = None
+    goal_f, goal_count = math.inf, 0
+    extra = 0
     while heap:
-        *_, key, cost = heapq.heappop(heap)
+        f, _, count, _, key, cost = heapq.heappop(heap)
         if best[key] is not cost:
             continue  # superseded by a better entry
-        g, count = cost
+        if goal is not None:
+            if f > goal_f or extra >= tie_budget:
+                break
+            if count >= goal_count:
+                continue
+            extra += 1
+        g = cost[0]
         reopened = key in expanded
         expanded.add(key)
         hooks.on_expand(key, g, reopened)
         if env.is_goal(key):
-            path: list[tuple[K, float, P | None]] = []
-            at: K | None = key
-            while at is not None:
-                came_from, payload = parent[at]
-                path.append((at, best[at][0], payload))
-                at = came_from
-            path.reverse()
-            return path
+            if goal is None or count < goal_count:
+                # Copied now: a later improvement may rewrite the parents on its way.
+                goal, goal_f, goal_count = path_to(key), f, count
+            continue
         for nkey, ng, ncount, nh, payload in env.successors(key, g, count):
             push(nkey, ng, ncount, nh, key, payload)
-    raise NoPath
+    if goal is None:
+        raise NoPath
+    return goal

@@ -21,8 +21,9 @@ from dataclasses import dataclass
 
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicTable
+from app.core.intervals import Span, intersect, lane_forbidden, shifted, subtract_open
 from app.core.kinematics import TIME_EPS, VehicleProfile, turn_angle
-from app.core.reservations import ReservationTable, SafeIntervals, overlaps
+from app.core.reservations import ReservationTable, SafeIntervals
 from app.core.route import Step
 from app.core.search import Successor
 
@@ -30,7 +31,6 @@ __all__ = ["Run", "SippEnvironment", "StateKey"]
 
 INF = math.inf
 StateKey = tuple[int, int, int]  # (node, arc arrived on or -1 at the start, interval index)
-_FAIL = -INF  # "no departure time works": a real departure is always finite
 
 
 @dataclass(slots=True, eq=False)
@@ -44,9 +44,13 @@ class Run:
     enter: float  # offset (from departure) of entering this arc
     stop_off: float | None  # offset of stopping at its head, None if impossible
     pass_off: float | None  # offset of passing its head at speed, None if impossible
-    t_dep: float  # earliest departure that clears every node and lane before this arc
-    latest: float  # the origin's safe interval ends: depart by then
+    #: Departures that clear every node and lane before this arc (and the origin's wait).
+    allowed: list[Span]
     count: int  # stops and turns once this run has stopped
+
+    @property
+    def t_dep(self) -> float:
+        return self.allowed[0][0]
 
 
 class SippEnvironment:
@@ -77,12 +81,17 @@ class SippEnvironment:
         self.start_heading = start_heading
         self.start_latest = start_latest
         self._safe: dict[int, SafeIntervals] = {}
+        # The goal must be reached in its last safe interval: no arrival before it starts,
+        # a bound that lifts every f below it (and none if the goal is never free for good).
+        goal_safe = self.safe(goal)
+        self.goal_free = goal_safe.los[-1] if goal_safe.his and goal_safe.his[-1] == INF else INF
 
     # -- SearchEnvironment ----------------------------------------------------------------
     def start_states(self) -> Iterator[Successor[StateKey | Run, tuple[float, float]]]:
         h = self.h.at_start(self.map, self.profile, self.start, self.start_heading)
-        if h < INF:
-            yield (self.start, -1, 0), self.start_time, 0, h, None
+        if h < INF and self.goal_free < INF:
+            g = self.start_time
+            yield (self.start, -1, 0), g, 0, max(h, self.goal_free - g), None
 
     def is_goal(self, key: StateKey | Run) -> bool:
         if isinstance(key, Run) or key[0] != self.goal:
@@ -120,13 +129,14 @@ class SippEnvironment:
             ready = g + self.profile.rotation(angle)
             if ready > latest + TIME_EPS:
                 continue
-            run = self._run(key, None, b, 0.0, True, ready, latest, count + 1 + (angle > 0))
+            run = self._run(key, None, b, 0.0, True, [(ready, max(ready, latest))],
+                            count + 1 + (angle > 0))
             if run is not None:
-                yield run, ready, run.count, self._bound(run), None
+                yield run, ready, run.count, self._bound(run, ready), None  # enter = 0
 
     def _run(
         self, origin: StateKey, parent: Run | None, arc: int, enter: float, stopped: bool,
-        t_dep: float, latest: float, count: int,
+        allowed: list[Span], count: int,
     ) -> Run | None:
         a = self.arcs[arc]
         stop = self.profile.arc_time(a.length, stopped, True)
@@ -141,17 +151,17 @@ class SippEnvironment:
             enter,
             None if stop is None else enter + stop,
             None if go is None else enter + go,
-            t_dep, latest, count,
+            allowed, count,
         )
 
-    def _bound(self, run: Run) -> float:
-        """Admissible remaining time (from t_dep) of every stop this run can still make."""
+    def _bound(self, run: Run, g: float) -> float:
+        """Admissible remaining time (from g = t_dep) of every stop this run can still make."""
         best = INF
         if run.stop_off is not None:
             best = run.stop_off + self.h.stop[run.arc]
         if run.pass_off is not None:
             best = min(best, run.pass_off + self.h.passing[run.arc])
-        return best
+        return max(best, self.goal_free - g)
 
     def _advance(self, run: Run) -> Iterator[Successor[StateKey | Run, tuple[float, float]]]:
         arc = self.arcs[run.arc]
@@ -160,97 +170,61 @@ class SippEnvironment:
             yield from self._stops(run, node)
         if run.pass_off is None or run.k >= self.map.node_count:
             return
-        t = self._settle(run, run.t_dep, [
-            (0, node, run.pass_off, 0.0),
-            (1, run.arc, run.enter, run.pass_off),
-        ])
-        if t == _FAIL:
+        allowed = self._clear(run, node, run.pass_off, run.enter, run.pass_off)
+        if not allowed:
             return
+        t = allowed[0][0]
         for nxt in self.map.straight_next[run.arc]:
-            child = self._run(run.origin, run, nxt, run.pass_off, False, t, run.latest, run.count)
+            child = self._run(run.origin, run, nxt, run.pass_off, False, allowed, run.count)
             if child is not None:
-                bound = self._bound(child)
+                # g is the time it passes `node`: deeper runs go first among equal f.
+                g = t + run.pass_off
+                bound = self._bound(child, t)
                 if bound < INF:
-                    yield child, t, child.count, bound, None
+                    yield child, g, child.count, bound - run.pass_off, None
 
     def _stops(
         self, run: Run, node: int
     ) -> Iterator[Successor[StateKey | Run, tuple[float, float]]]:
+        """A state per safe interval of the stop node, at its earliest arrival."""
         assert run.stop_off is not None
-        safe = self.safe(node)
         h = self.h.stop[run.arc]
-        t_low = run.t_dep
-        i = safe.first_from(t_low + run.stop_off)
-        while 0 <= i < len(safe.los):
-            t = self._settle(run, max(t_low, safe.los[i] - run.stop_off), [
-                (0, node, run.stop_off, 0.0),
-                (1, run.arc, run.enter, run.stop_off),
-            ])
-            if t == _FAIL:
-                return
-            arrival = t + run.stop_off
-            # The earliest arrival in interval j; a later interval may still be worth a state.
+        safe = self.safe(node)
+        last = -1
+        for lo, _ in self._clear(run, node, run.stop_off, run.enter, run.stop_off):
+            arrival = lo + run.stop_off
             j = safe.find(arrival)
-            yield (node, run.arc, j), arrival, run.count, h, (t, arrival)
-            t_low = t
-            i = j + 1
+            if j > last:
+                last = j
+                yield (node, run.arc, j), arrival, run.count, \
+                    max(h, self.goal_free - arrival), (lo, arrival)
 
-    # -- the earliest departure that clears a run's constraints ---------------------------
-    def _settle(self, run: Run, t: float, extras: list[tuple[int, int, float, float]]) -> float:
-        """Earliest departure ≥ t clearing `extras` and every node and lane before `run`'s
-        arc, or _FAIL. Constraints: (0, node, offset, _) pass through node at t+offset;
-        (1, arc, enter, leave) run the arc over [t+enter, t+leave]."""
-        checked_prefix = run.t_dep
-        while True:
-            if t > run.latest + TIME_EPS:
-                return _FAIL
-            pushed = t
-            for c in extras:
-                pushed = self._check(c, t)
-                if pushed != t:
+    def _clear(
+        self, run: Run, node: int, at: float, enter: float, leave: float
+    ) -> list[Span]:
+        """The run's departures that also clear `node` at offset `at` and its arc over
+        [enter, leave] (offsets from the departure)."""
+        allowed = run.allowed
+        lo, hi = allowed[0][0], allowed[-1][1]
+        safe = self.safe(node)
+        if not safe.los:
+            return []
+        if not (safe.los[0] == -INF and safe.his[0] == INF):
+            allowed = intersect(allowed, shifted(safe.los, safe.his, at, lo, hi))
+            if not allowed:
+                return allowed
+        arc = self.arcs[run.arc]
+        if self.table.has_lane_windows(arc.lane):
+            forbidden = []
+            for w in self.table.lane_windows_from(arc.lane, lo + enter, exclude=self.agv):
+                if w.start > hi + leave:
                     break
-            if pushed == t and t != checked_prefix:
-                anc = run.parent
-                while anc is not None and pushed == t:
-                    assert anc.pass_off is not None
-                    pushed = self._check((0, self.arcs[anc.arc].head, anc.pass_off, 0.0), t)
-                    if pushed == t:
-                        pushed = self._check((1, anc.arc, anc.enter, anc.pass_off), t)
-                    anc = anc.parent
-                if pushed == t:
-                    checked_prefix = t
-            if pushed == _FAIL:
-                return _FAIL
-            if pushed == t:
-                return t
-            t = pushed
-
-    def _check(self, c: tuple[int, int, float, float], t: float) -> float:
-        """t if the constraint holds at departure t, else the next departure worth trying."""
-        kind, where, off, extra = c
-        if kind == 1:
-            return self._check_lane(where, t + off, t + extra, t)
-        at = t + off
-        safe = self.safe(where)
-        if safe.find(at) >= 0:
-            return t
-        j = safe.first_from(at)
-        return _FAIL if j < 0 else safe.los[j] - off
-
-    def _check_lane(self, arc_index: int, enter: float, leave: float, t: float) -> float:
-        arc = self.arcs[arc_index]
-        if not self.table.has_lane_windows(arc.lane):
-            return t
-        shift = 0.0
-        for w in self.table.lane_blockers(arc.lane, enter, leave, exclude=self.agv):
-            if w.direction != arc.direction:
-                if overlaps(w.start, w.end, enter, leave):
-                    shift = max(shift, w.end - enter)
-            elif enter > w.start + TIME_EPS and leave < w.end - TIME_EPS:
-                shift = max(shift, w.end - leave)  # we would overtake it: leave after it
-            elif enter < w.start - TIME_EPS and leave > w.end + TIME_EPS:
-                shift = max(shift, w.start - enter)  # it would overtake us: enter after it
-        return t if shift <= 0.0 else t + shift
+                span = lane_forbidden(w.start, w.end, w.direction == arc.direction,
+                                      enter, leave)
+                if span is not None:
+                    forbidden.append(span)
+            allowed = subtract_open(allowed, forbidden)
+        return allowed
 
     # -- the route -----------------------------------------------------------------------
     def steps(

@@ -1,0 +1,80 @@
+"""Sets of allowed departure times as sorted lists of disjoint closed intervals.
+
+A straight run leaves its node at some time t; each node it passes and each lane it uses
+allows some t and forbids others. Intersecting these sets once per arc gives every
+departure that clears the whole run, with no trial-and-error over candidate times.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["Span", "intersect", "lane_forbidden", "shifted", "subtract_open"]
+
+Span = tuple[float, float]
+_SLACK = 1e-9  # float noise: an interval this much "inverted" is a single instant
+
+
+def shifted(los: list[float], his: list[float], offset: float, lo: float, hi: float
+            ) -> list[Span]:
+    """The intervals [los[i] − offset, his[i] − offset] that meet [lo, hi]."""
+    out: list[Span] = []
+    for a, b in zip(los, his, strict=True):
+        a, b = a - offset, b - offset
+        if b < lo - _SLACK:
+            continue
+        if a > hi + _SLACK:
+            break
+        out.append((a, b))
+    return out
+
+
+def intersect(a: list[Span], b: list[Span]) -> list[Span]:
+    out: list[Span] = []
+    i = j = 0
+    while i < len(a) and j < len(b):
+        lo = max(a[i][0], b[j][0])
+        hi = min(a[i][1], b[j][1])
+        if hi >= lo - _SLACK:
+            out.append((lo, max(lo, hi)))
+        if a[i][1] < b[j][1]:
+            i += 1
+        else:
+            j += 1
+    return out
+
+
+def subtract_open(a: list[Span], forbidden: list[Span]) -> list[Span]:
+    """a minus the union of open intervals (endpoints stay allowed: touching is fine)."""
+    if not forbidden:
+        return a
+    forbidden = sorted(forbidden)
+    out: list[Span] = []
+    for lo, hi in a:
+        cur = lo
+        for f_lo, f_hi in forbidden:
+            if f_hi <= cur or f_lo >= hi:
+                continue
+            if f_lo > cur:
+                out.append((cur, f_lo))
+            cur = max(cur, f_hi)
+            if cur > hi:
+                break
+        if cur <= hi:
+            out.append((cur, hi))
+    return out
+
+
+def lane_forbidden(
+    w_start: float, w_end: float, same_direction: bool, enter: float, leave: float
+) -> Span | None:
+    """Departures t for which running a lane over [t+enter, t+leave] conflicts with another
+    vehicle's window [w_start, w_end] on it: head-on if opposite, overtaking if the same
+    direction (entering after it but leaving before, or the other way round)."""
+    if not same_direction:
+        lo, hi = w_start - leave, w_end - enter
+    elif leave - enter < w_end - w_start:
+        lo, hi = w_start - enter, w_end - leave  # we would pass it
+    else:
+        lo, hi = w_end - leave, w_start - enter  # it would pass us
+    return (lo, hi) if hi > lo and not math.isnan(hi - lo) else None
