@@ -93,25 +93,24 @@ def server_env(**env: str) -> dict[str, str]:
 def subprocess_server(cmd: list[str], port: int, env: dict[str, str],
                       timeout: float = 30.0) -> Iterator[tuple[str, subprocess.Popen[str]]]:
     """`cmd` as a process (its output to a temporary file, shown if it fails to start)."""
-    log = tempfile.TemporaryFile(mode="w+")
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-                            text=True)
-    url = f"http://127.0.0.1:{port}"
-    try:
+    with tempfile.TemporaryFile(mode="w+") as log:
+        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                text=True)
+        url = f"http://127.0.0.1:{port}"
         try:
-            wait_healthy(url, timeout, proc)
-        except RuntimeError:
-            proc.kill()
-            proc.wait(timeout=10)
-            log.seek(0)
-            pytest.fail(f"{' '.join(cmd)} did not come up: {log.read()[-2000:]}")
-        yield url, proc
-    finally:
-        if proc.poll() is None:
-            proc.terminate()
             try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
+                wait_healthy(url, timeout, proc)
+            except RuntimeError:
                 proc.kill()
-                proc.wait()
-        log.close()
+                proc.wait(timeout=10)
+                log.seek(0)
+                pytest.fail(f"{' '.join(cmd)} did not come up: {log.read()[-2000:]}")
+            yield url, proc
+        finally:
+            if proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()

@@ -234,7 +234,7 @@ def test_unknown_map(server: tuple[str, Any]) -> None:
 
 
 def test_typed_client_stream(server: tuple[str, Any], api: AgvClient) -> None:
-    url, _ = server
+    _url, _ = server
     m: str = api.map_id  # type: ignore[attr-defined]
     api.set_agv_idle(m, "a", 1)
     stream = api.stream_events(m, last_event_id=0, timeout=10)

@@ -35,7 +35,7 @@ def operations(doc: dict[str, Any]) -> list[tuple[str, str, dict[str, Any]]]:
 
 def test_the_versions_that_shape_the_document_are_pinned() -> None:
     assert fastapi.__version__ == PINNED["fastapi"]
-    assert pydantic.VERSION == PINNED["pydantic"]
+    assert PINNED["pydantic"] == pydantic.VERSION
     pyproject = (ROOT / "pyproject.toml").read_text()
     for name, version in PINNED.items():
         assert f'"{name}=={version}"' in pyproject
@@ -143,7 +143,7 @@ def test_security_on_v1_only(doc: dict[str, Any]) -> None:
 
 def test_request_schemas_have_examples(doc: dict[str, Any]) -> None:
     schemas = doc["components"]["schemas"]
-    for path, method, op in operations(doc):
+    for _path, _method, op in operations(doc):
         body = op.get("requestBody")
         if body is None:
             continue
