@@ -269,3 +269,25 @@ def test_access_token_and_shutdown_ends_streams() -> None:
     finally:
         server.should_exit = True
         thread.join(timeout=10)
+
+
+def test_async_client_stream(server: tuple[str, Any], api: AgvClient) -> None:
+    import asyncio
+
+    from app.client import AsyncAgvClient
+
+    url, _ = server
+    m: str = api.map_id  # type: ignore[attr-defined]
+    api.set_agv_idle(m, "a", 1)
+    api.set_agv_idle(m, "b", 2)
+
+    async def main() -> list[tuple[int | None, str]]:
+        async with AsyncAgvClient(url) as agv:
+            got = []
+            async for event in agv.stream_events(m, last_event_id=0, timeout=10):
+                got.append((event.id, event.type))
+                if len(got) == 2:
+                    break
+            return got
+
+    assert asyncio.run(main()) == [(1, "agv.idle"), (2, "agv.idle")]
