@@ -201,12 +201,12 @@ def _allowed_methods(request: Request) -> str:
     if table is None:
         table = []
         for template, item in app.openapi().get("paths", {}).items():
-            pattern = re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(template))
-            table.append((re.compile(f"^{pattern}$"), {m.upper() for m in item}))
+            regex = re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(template))
+            table.append((re.compile(f"^{regex}$"), {m.upper() for m in item}))
         app.state.allow_table = table
     methods: set[str] = set()
-    for pattern, found in table:
-        if pattern.match(request.url.path):
+    for compiled, found in table:
+        if compiled.match(request.url.path):
             methods |= found
     return ", ".join(sorted(methods))
 
