@@ -34,7 +34,9 @@ class AppState:
     ready: bool = True
 
 
-def get_state(request: Request) -> AppState:
+# Dependencies are `async def` on purpose: FastAPI runs a plain `def` dependency in the
+# thread pool, one hop per dependency per request; these never block.
+async def get_state(request: Request) -> AppState:
     state: AppState = request.app.state.agv
     return state
 
@@ -46,7 +48,7 @@ MapIdPath = Annotated[str, Path(description="The map's id.", examples=["paper-8x
 AgvIdPath = Annotated[AgvIdType, Path(description="The AGV's id.", examples=["AGV2"])]
 
 
-def get_fleet(map_id: MapIdPath, state: StateDep) -> Fleet:
+async def get_fleet(map_id: MapIdPath, state: StateDep) -> Fleet:
     return state.registry.get(map_id)
 
 
