@@ -50,7 +50,9 @@ def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
         "cols": wmap.cols,
         "spacing": wmap.spacing,
         "vehicle": vehicle_public(fleet.profile),
-        "agv_count": len(set(fleet.routes) | set(fleet.idle)),
+        # No lock (a search may hold it for seconds): len() is atomic, and an AGV is
+        # either routed or idle, never both.
+        "agv_count": len(fleet.routes) + len(fleet.idle),
         "route_count": len(fleet.routes),
     }
     if geometry:
