@@ -221,3 +221,13 @@ def test_release(client: TestClient) -> None:
     assert_problem(client.delete(f"{ROUTES}/A"), 404, "not-found")
     # Released: B may now park at 8.
     assert plan(client, agv_id="B", start=2, goal=8).status_code == 201
+
+
+def test_a_goal_that_can_never_be_reached(client: TestClient) -> None:
+    client.post("/v1/maps", json={"id": "oneway", "nodes": [{"id": "A", "x": 0, "y": 0},
+                                                            {"id": "B", "x": 1, "y": 0}],
+                                  "arcs": [{"from": "A", "to": "B", "two_way": False}]})
+    body = assert_problem(client.post("/v1/maps/oneway/routes", json={
+        "agv_id": "X", "start": "B", "goal": "A", "start_time": 0.0}), 409, "no-route")
+    assert "'B'" in body["detail"] and "'A'" in body["detail"]
+    assert client.get("/v1/maps/oneway/reservations").json() == {"items": []}
