@@ -16,7 +16,7 @@ run: $(STAMP)
 	$(BIN)/agv-planner serve
 
 lint: $(STAMP)
-	$(BIN)/ruff check app tests bench
+	$(BIN)/ruff check app tests $(wildcard bench)
 
 typecheck: $(STAMP)
 	$(BIN)/mypy

@@ -8,6 +8,7 @@ departure that clears the whole run, with no trial-and-error over candidate time
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 
 __all__ = ["Span", "intersect", "lane_forbidden", "shifted", "subtract_open"]
 
@@ -19,13 +20,11 @@ def shifted(los: list[float], his: list[float], offset: float, lo: float, hi: fl
             ) -> list[Span]:
     """The intervals [los[i] − offset, his[i] − offset] that meet [lo, hi]."""
     out: list[Span] = []
-    for a, b in zip(los, his, strict=True):
-        a, b = a - offset, b - offset
-        if b < lo - _SLACK:
-            continue
+    for i in range(bisect_left(his, lo + offset - _SLACK), len(los)):
+        a = los[i] - offset
         if a > hi + _SLACK:
             break
-        out.append((a, b))
+        out.append((a, his[i] - offset))
     return out
 
 
