@@ -56,10 +56,13 @@ def run(counts: list[int], seed: int = 5) -> dict[str, Any]:
     for count in counts:
         agvs = instance(wmap, count, seed)
         free = [empty.plan("x", s, g, 0.0, h, dry_run=True).arrival_time for s, g, h in agvs]
+        per_agent: dict[str, dict[int, float]] = {}
+        rows_here = []
         for algorithm, heuristic in VARIANTS:
             fleet = new_fleet(f"{algorithm}-{count}", wmap, PROFILE_S6, empty.cache)
             routed, refused, no_route, budget = 0, 0, 0, 0
             delays, ms = [], []
+            mine: dict[int, float] = per_agent.setdefault(algorithm, {})
             refusals: list[str] = []
             began = time.perf_counter()
             for k, (s, g, h) in enumerate(agvs):
@@ -80,6 +83,7 @@ def run(counts: list[int], seed: int = 5) -> dict[str, Any]:
                     ms.append((time.perf_counter() - t0) * 1000)
                 routed += 1
                 delays.append(route.arrival_time - free[k])
+                mine[k] = route.arrival_time - free[k]
             row = {
                 "agvs": count, "algorithm": algorithm, "heuristic": heuristic,
                 "routed": routed, "refused_by_validation": refused, "no_route": no_route,
@@ -90,10 +94,18 @@ def run(counts: list[int], seed: int = 5) -> dict[str, Any]:
                 "mean_free_travel_s": mean(free),
             }
             results.append(row)
+            rows_here.append(row)
             print(f"{count:>4} AGVs {algorithm:<5}/{heuristic:<5}: routed {routed:>3}, refused "
                   f"by validation {refused:>3}, no route {no_route:>3}, budget {budget}, mean "
                   f"delay {fmt(row['mean_delay_s'])} s, plan p50 {fmt(row['ms_p50'], 1)} ms, "
                   f"total {row['ms_total'] / 1000:.1f} s", flush=True)
+        both = set.intersection(*(set(d) for d in per_agent.values()))
+        for row in rows_here:
+            delays_common = [per_agent[row["algorithm"]][k] for k in both]
+            row["common_agvs"] = len(both)
+            row["mean_delay_common_s"] = mean(delays_common)
+            print(f"{count:>4} AGVs {row['algorithm']:<5}: mean delay over the {len(both)} "
+                  f"AGVs both routed {fmt(row['mean_delay_common_s'])} s")
     return {"map": MAP, "profile": profile_text(PROFILE_S6), "seed": seed, "rows": results}
 
 

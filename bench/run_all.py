@@ -158,7 +158,9 @@ def sec_algorithms(r: dict[str, Any]) -> str:
         rows.append([f"{row['agvs']} AGVs, `{row['algorithm']}` + `{row['heuristic']}` "
                      "heuristic, committed one after another",
                      row["routed"], row["refused_by_validation"], row["no_route"],
-                     row["budget_exceeded"], f(row["mean_delay_s"]), f(row["max_delay_s"], 1),
+                     row["budget_exceeded"], f(row["mean_delay_s"]),
+                     f"{f(row.get('mean_delay_common_s'))} ({row.get('common_agvs', '–')})",
+                     f(row["max_delay_s"], 1),
                      f(row["ms_p50"], 1), f(row["ms_p99"], 1), f(row["ms_total"] / 1000, 1)])
     return "\n".join([
         "### 2. The paper's algorithm vs ours: prioritized planning\n",
@@ -168,7 +170,8 @@ def sec_algorithms(r: dict[str, Any]) -> str:
         "algorithms. Delay = arrival − the AGV's optimal empty-map travel time, over the AGVs "
         "that algorithm routed. Refused = the paper's plan failed validation (not committed).\n",
         table(["what was run", "routed", "refused by validation", "no route", "budget",
-               "mean delay s", "max delay s", "plan ms p50", "plan ms p99", "total s"], rows),
+               "mean delay s", "mean delay s, AGVs both routed (n)", "max delay s",
+               "plan ms p50", "plan ms p99", "total s"], rows),
     ])
 
 
@@ -257,7 +260,7 @@ def sec_profile(r: dict[str, Any]) -> str:
     ])
 
 
-def machine() -> str:
+def machine(load_start: float | None = None) -> str:
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True, cwd=ROOT).stdout.strip()
@@ -268,7 +271,8 @@ def machine() -> str:
     load = os.getloadavg()
     return (f"commit {commit}{' with uncommitted changes in app/' if dirty else ''}, "
             f"Python {platform.python_version()}, {os.cpu_count()} cores, load average "
-            f"{load[0]:.1f} at the end")
+            + ("" if load_start is None else f"{load_start:.1f} at the start, ")
+            + f"{load[0]:.1f} at the end")
 
 
 # -- plots -------------------------------------------------------------------------------
@@ -331,9 +335,9 @@ def plots(results: dict[str, dict[str, Any]], scale_runs: list[dict[str, Any]],
 
 
 def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]],
-           images: list[str], command: str, seconds: float) -> str:
+           images: list[str], command: str, seconds: float, where: str) -> str:
     parts = [BEGIN, "",
-             f"Produced by `{command}` in {seconds / 60:.1f} min ({machine()}); "
+             f"Produced by `{command}` in {seconds / 60:.1f} min ({where}); "
              f"generated {time.strftime('%Y-%m-%d %H:%M')}. Each table says what was run "
              "and the command that ran it; p50 is the median.", ""]
     for img in images:
@@ -377,14 +381,17 @@ def main() -> None:
     if args.render_from:
         saved = json.loads((Path(args.render_from) / "run.json").read_text())
         results, seconds, argv = saved["results"], saved["seconds"], saved["argv"]
+        where = saved.get("machine") or machine()
     else:
+        load_start = os.getloadavg()[0]
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
             futures = {n: pool.submit(run_one, n, plan[n], out_dir) for n in names}
             results = {n: fut.result() for n, fut in futures.items()}
         seconds = time.perf_counter() - began
         argv = sys.argv[1:]
+        where = machine(load_start)
         (out_dir / "run.json").write_text(json.dumps(
-            {"results": results, "seconds": seconds, "argv": argv}))
+            {"results": results, "seconds": seconds, "argv": argv, "machine": where}))
     extra = []
     for item in args.scale_json:
         path, _, cmd = item.partition("=")
@@ -403,7 +410,7 @@ def main() -> None:
         elif not a.startswith(("--keep=", "--docs=", "--render-from=", "--scale-json=")):
             shown.append(a)
     command = "make bench" if not shown else "bench/run_all.py " + " ".join(shown)
-    block = render(results, extra, images, command, seconds)
+    block = render(results, extra, images, command, seconds, where)
     target = docs / "benchmarks.md"
     old = target.read_text() if target.exists() else ""
     if BEGIN in old and END in old:
