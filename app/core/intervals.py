@@ -10,7 +10,10 @@ from __future__ import annotations
 import math
 from bisect import bisect_left
 
-__all__ = ["Span", "intersect", "lane_forbidden", "shifted", "subtract_open"]
+__all__ = [
+    "Span", "intersect", "lane_forbidden", "shifted", "subtract_covered", "subtract_open",
+    "union",
+]
 
 Span = tuple[float, float]
 _SLACK = 1e-9  # float noise: an interval this much "inverted" is a single instant
@@ -62,6 +65,48 @@ def subtract_open(a: list[Span], forbidden: list[Span]) -> list[Span]:
         if cur <= hi:
             out.append((cur, hi))
     return out
+
+
+def union(a: list[Span], b: list[Span]) -> list[Span]:
+    """The union of two sets, merged into disjoint intervals."""
+    if not a:
+        return b
+    if not b:
+        return a
+    out: list[Span] = []
+    for lo, hi in sorted(a + b):
+        if out and lo <= out[-1][1] + _SLACK:
+            if hi > out[-1][1]:
+                out[-1] = (out[-1][0], hi)
+        else:
+            out.append((lo, hi))
+    return out
+
+
+def subtract_covered(a: list[Span], covered: list[Span], eps: float) -> list[Span]:
+    """The part of `a` outside the set `covered` (both sorted and disjoint). The pieces
+    left keep the endpoints they share with `covered`; a piece cut down to `eps` or less is
+    dropped: it is covered up to the tolerance."""
+    if not covered:
+        return a
+    out: list[Span] = []
+    j = 0
+    for lo, hi in a:
+        while j < len(covered) and covered[j][1] + eps < lo:
+            j += 1
+        cur, cut = lo, False
+        k = j
+        while k < len(covered) and covered[k][0] - eps <= hi:
+            c_lo, c_hi = covered[k]
+            if c_lo - cur > eps:
+                out.append((cur, c_lo))
+            cur, cut = max(cur, c_hi), True
+            if cur >= hi:
+                break
+            k += 1
+        if cur <= hi and (not cut or hi - cur > eps):
+            out.append((cur, hi))
+    return a if out == a else out  # the same list when nothing was cut
 
 
 def lane_forbidden(

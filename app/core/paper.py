@@ -64,6 +64,9 @@ class PaperEnvironment:
             None,
         )
 
+    def count_to_go(self, key: PaperKey) -> int:
+        return 0
+
     def is_goal(self, key: PaperKey) -> bool:
         return key == self.goal
 

@@ -41,6 +41,10 @@ class SearchEnvironment(Protocol, Generic[K, P_co]):
 
     def successors(self, key: K, g: float, count: int) -> Iterable[Successor[K, P_co]]: ...
 
+    def count_to_go(self, key: K) -> int:
+        """A lower bound on the stops and turns still to come after `key` (0 will do)."""
+        ...
+
 
 class SearchHooks(Protocol):
     def on_expand(self, key: object, g: float, reopened: bool) -> None: ...
@@ -59,8 +63,8 @@ def astar(
 
     Among equal f the deeper entry goes first, which dives through the plateaus that waiting
     creates. Once a goal is reached, up to `tie_budget` more entries of the same f are
-    looked at for an equally early goal with fewer stops and turns (counts never decrease
-    along a path, so entries with a count no lower than the goal's are skipped).
+    looked at for an equally early goal with fewer stops and turns (entries that cannot end
+    with a lower count than the goal's, by `env.count_to_go`, are skipped).
     """
     tie = itertools.count()
     best: dict[K, tuple[float, int]] = {}
@@ -103,7 +107,7 @@ def astar(
         if goal is not None:
             if f > goal_f or extra >= tie_budget:
                 break
-            if count >= goal_count:
+            if count + env.count_to_go(key) >= goal_count:
                 continue
             extra += 1
         g = cost[0]

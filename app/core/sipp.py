@@ -21,7 +21,15 @@ from dataclasses import dataclass
 
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicTable
-from app.core.intervals import Span, intersect, lane_forbidden, shifted, subtract_open
+from app.core.intervals import (
+    Span,
+    intersect,
+    lane_forbidden,
+    shifted,
+    subtract_covered,
+    subtract_open,
+    union,
+)
 from app.core.kinematics import TIME_EPS, VehicleProfile, turn_angle
 from app.core.reservations import ReservationTable, SafeIntervals
 from app.core.route import Step
@@ -81,6 +89,14 @@ class SippEnvironment:
         self.start_heading = start_heading
         self.start_latest = start_latest
         self._safe: dict[int, SafeIntervals] = {}
+        # Absolute times at which some run already enters an arc, per (arc, from a stop?)
+        # and count: a later run whose times are all covered there, with no fewer stops
+        # and turns, has nothing new ahead of it (what lies ahead depends only on when it
+        # enters, how, and its count), so it keeps only its uncovered times.
+        self._line = self._goal_line()
+        # (arc length, from a stop?) -> times to stop at its head and to pass it at speed.
+        self._arc_times: dict[tuple[float, bool], tuple[float | None, float | None]] = {}
+        self._entered: dict[tuple[int, bool], dict[int, list[Span]]] = {}
         # The goal must be reached in its last safe interval: no arrival before it starts,
         # a bound that lifts every f below it (and none if the goal is never free for good).
         goal_safe = self.safe(goal)
@@ -106,6 +122,30 @@ class SippEnvironment:
         else:
             yield from self._leave(key, g, count)
 
+    def count_to_go(self, key: StateKey | Run) -> int:
+        """Stops and turns still to come at least: a run's own stop is in its count, and it
+        needs one more unless it heads straight for the goal; a stopped vehicle away from the
+        goal must run and stop again, and turn first unless straight on leads there."""
+        if isinstance(key, Run):
+            return 0 if key.arc in self._line else 1
+        node, arc_in, _ = key
+        if node == self.goal:
+            return 0
+        ahead = self.map.straight_next[arc_in] if arc_in >= 0 else self.map.out_arcs[node]
+        return 1 if any(b in self._line for b in ahead) else 2
+
+    def _goal_line(self) -> set[int]:
+        """The arcs from which straight on, with no turn, leads to the goal."""
+        line = set(self.map.in_arcs[self.goal])
+        stack = list(line)
+        while stack:
+            a = stack.pop()
+            for p in self.map.in_arcs[self.arcs[a].tail]:
+                if p not in line and a in self.map.straight_next[p]:
+                    line.add(p)
+                    stack.append(p)
+        return line
+
     # -- moves ------------------------------------------------------------------------------
     def safe(self, node: int) -> SafeIntervals:
         found = self._safe.get(node)
@@ -129,8 +169,9 @@ class SippEnvironment:
             ready = g + self.profile.rotation(angle)
             if ready > latest + TIME_EPS:
                 continue
-            run = self._run(key, None, b, 0.0, True, [(ready, max(ready, latest))],
-                            count + 1 + (angle > 0))
+            n = count + 1 + (angle > 0)
+            allowed = self._uncovered(b, True, 0.0, [(ready, max(ready, latest))], n)
+            run = self._run(key, None, b, 0.0, True, allowed, n) if allowed else None
             if run is not None:
                 yield run, ready, run.count, self._bound(run, ready), None  # enter = 0
 
@@ -139,10 +180,15 @@ class SippEnvironment:
         allowed: list[Span], count: int,
     ) -> Run | None:
         a = self.arcs[arc]
-        stop = self.profile.arc_time(a.length, stopped, True)
-        go = None
-        if self.map.straight_next[arc]:
-            go = self.profile.arc_time(a.length, stopped, False)
+        times = self._arc_times.get((a.length, stopped))
+        if times is None:
+            times = self._arc_times[(a.length, stopped)] = (
+                self.profile.arc_time(a.length, stopped, True),
+                self.profile.arc_time(a.length, stopped, False),
+            )
+        stop, go = times
+        if not self.map.straight_next[arc]:
+            go = None
         if stop is None and go is None:
             return None
         k = 1 if parent is None else parent.k + 1
@@ -173,11 +219,14 @@ class SippEnvironment:
         allowed = self._clear(run, node, run.pass_off, run.enter, run.pass_off)
         if not allowed:
             return
-        t = allowed[0][0]
         for nxt in self.map.straight_next[run.arc]:
-            child = self._run(run.origin, run, nxt, run.pass_off, False, allowed, run.count)
+            fresh = self._uncovered(nxt, False, run.pass_off, allowed, run.count)
+            if not fresh:
+                continue
+            child = self._run(run.origin, run, nxt, run.pass_off, False, fresh, run.count)
             if child is not None:
                 # g is the time it passes `node`: deeper runs go first among equal f.
+                t = fresh[0][0]
                 g = t + run.pass_off
                 bound = self._bound(child, t)
                 if bound < INF:
@@ -198,6 +247,27 @@ class SippEnvironment:
                 last = j
                 yield (node, run.arc, j), arrival, run.count, \
                     max(h, self.goal_free - arrival), (lo, arrival)
+
+    def _uncovered(
+        self, arc: int, stopped: bool, enter: float, allowed: list[Span], count: int
+    ) -> list[Span]:
+        """The departures in `allowed` whose time of entering `arc` (at offset `enter`) no
+        run with at most `count` stops and turns has entered it at yet; recorded."""
+        times = [(lo + enter, hi + enter) for lo, hi in allowed]
+        levels = self._entered.get((arc, stopped))
+        if levels is None:
+            self._entered[(arc, stopped)] = {count: times}
+            return allowed
+        cut = False
+        for c, covered in levels.items():
+            if c <= count:
+                left = subtract_covered(times, covered, TIME_EPS)
+                if not left:
+                    return left
+                cut = cut or left is not times
+                times = left
+        levels[count] = union(levels.get(count, []), times)
+        return [(lo - enter, hi - enter) for lo, hi in times] if cut else allowed
 
     def _clear(
         self, run: Run, node: int, at: float, enter: float, leave: float
