@@ -150,3 +150,24 @@ def test_concurrent_plans_never_double_book() -> None:
         t.join()
     assert len(done) >= 12
     assert independent_check(fl, done) == []
+
+
+def test_waiting_for_a_late_goal_is_done_in_one_stop() -> None:
+    # The goal is held until 60 s: every route that arrives then is equally early, and the
+    # calmest one waits once (at the start, free all along) and then runs straight there.
+    fl = fleet()
+    fl.add_hold("fork", 8, 0.0, 60.0)
+    r = fl.plan("A", 1, 8, 0.0, "E")
+    assert r.arrival_time == pytest.approx(60.5)
+    assert r.stops == 2, [(s.node, s.atime, s.dtime) for s in r.steps]
+    assert r.steps[0].dtime is not None and r.steps[0].dtime > 50.0
+
+
+def test_a_late_goal_around_a_corner_waits_once_and_turns_once() -> None:
+    fl = fleet()
+    fl.add_hold("fork", 64, 0.0, 80.0)
+    r = fl.plan("A", 1, 64, 0.0, "E")
+    assert r.arrival_time == pytest.approx(80.5)
+    turns = sum(1 for s in r.steps if s.tnode and s.heading_in is not None
+                and s.heading_out is not None and s.heading_in != s.heading_out)
+    assert (r.stops, turns) == (3, 1), [(s.node, s.atime, s.dtime) for s in r.steps]

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -32,6 +32,7 @@ __all__ = ["HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
 
 HEURISTICS = ("exact", "paper", "manhattan", "euclidean")
 _AXIS_EPS = 1e-9
+_COUNT_NUDGE = 1e-6
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,11 +44,14 @@ class HeuristicTable:
     passing: list[float]  # per arc: running through its head at speed, straight on
     departure: list[float]  # per arc: stopped at its tail, turned onto it (exact only)
     nodes: list[float]  # per node (coordinate heuristics only)
+    #: Fewest stops and turns still to come, ignoring other vehicles, per state of the
+    #: exact graph (P_b at b, Q_b at n + b, Z_b at 2n + b, see `_ExactGraph`; exact only).
+    counts: list[float] = field(default_factory=list)
 
     @property
     def nbytes(self) -> int:
         # A Python float in a list costs its pointer and its object.
-        lists = (self.stop, self.passing, self.departure, self.nodes)
+        lists = (self.stop, self.passing, self.departure, self.nodes, self.counts)
         return 32 * sum(len(values) for values in lists)
 
     def at_start(self, wmap: WarehouseMap, profile: VehicleProfile, node: int,
@@ -95,6 +99,8 @@ class _ExactGraph:
     States: P_b stopped at tail(b) turned onto b; Q_b at tail(b) at speed along b;
     Z_b stopped at head(b) having arrived on b. Forward moves: P_b → Z_b, P_b → Q_c,
     Q_b → Z_b, Q_b → Q_c (c straight on after b), Z_a → P_c (rotate at head(a)).
+    Each move has a time and a count of stops and turns (Z_a → P_c counts the stop that
+    ends the run starting there, and the turn if any): one graph per weight.
     """
 
     def __init__(self, wmap: WarehouseMap, profile: VehicleProfile) -> None:
@@ -103,12 +109,14 @@ class _ExactGraph:
         src: list[int] = []
         dst: list[int] = []
         cost: list[float] = []
+        count: list[int] = []
 
-        def edge(a: int, b: int, t: float | None) -> None:
+        def edge(a: int, b: int, t: float | None, stops_turns: int = 0) -> None:
             if t is not None:
                 src.append(a)
                 dst.append(b)
                 cost.append(t)
+                count.append(stops_turns)
 
         for arc in arcs:
             b = arc.index
@@ -120,11 +128,18 @@ class _ExactGraph:
                 edge(b, n + c, start_to_speed)
                 edge(n + b, n + c, cruise)
             for c in wmap.out_arcs[arc.head]:
-                edge(2 * n + b, c, profile.rotation(turn_angle(arc.heading, arcs[c].heading)))
+                angle = turn_angle(arc.heading, arcs[c].heading)
+                edge(2 * n + b, c, profile.rotation(angle), 1 + (angle > 0))
         # Reversed: rows are forward heads, so a search from the target runs backwards.
         self.size = 3 * n
+        rows, cols = np.asarray(dst), np.asarray(src)
         self.reverse = csr_matrix(
-            (np.asarray(cost, dtype=float), (np.asarray(dst), np.asarray(src))),
+            (np.asarray(cost, dtype=float), (rows, cols)), shape=(self.size, self.size)
+        )
+        # csgraph drops zero weights as "no edge": every count move costs 1e-6 more, which
+        # the floor taken afterwards removes (far fewer than 10^6 moves on any path).
+        self.reverse_count = csr_matrix(
+            (np.asarray(count, dtype=float) + _COUNT_NUDGE, (rows, cols)),
             shape=(self.size, self.size),
         )
         self.arc_count = n
@@ -134,6 +149,14 @@ class _ExactGraph:
         if not sources:
             return np.full(self.size, np.inf)
         return np.asarray(dijkstra(self.reverse, directed=True, indices=sources, min_only=True))
+
+    def counts(self, wmap: WarehouseMap, target: int) -> np.ndarray:
+        """Fewest stops and turns to stop at the target, per state."""
+        sources = [2 * self.arc_count + a for a in wmap.in_arcs[target]]
+        if not sources:
+            return np.full(self.size, np.inf)
+        dist = dijkstra(self.reverse_count, directed=True, indices=sources, min_only=True)
+        return np.floor(np.asarray(dist) + 1e-3)
 
 
 def build_table(
@@ -158,7 +181,8 @@ def build_table(
             for c in wmap.straight_next[arc.index]:
                 passing[arc.index] = min(passing[arc.index], moving[c])
         return HeuristicTable(
-            name, "exact", target, stop.tolist(), passing.tolist(), departure.tolist(), []
+            name, "exact", target, stop.tolist(), passing.tolist(), departure.tolist(), [],
+            graph.counts(wmap, target).tolist(),
         )
     if name not in HEURISTICS:
         raise ValueError(f"unknown heuristic {name!r}")

@@ -64,8 +64,8 @@ class PaperEnvironment:
             None,
         )
 
-    def count_to_go(self, key: PaperKey) -> int:
-        return 0
+    def count_to_go(self, key: PaperKey) -> float:
+        return 0.0
 
     def is_goal(self, key: PaperKey) -> bool:
         return key == self.goal

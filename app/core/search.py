@@ -41,7 +41,7 @@ class SearchEnvironment(Protocol, Generic[K, P_co]):
 
     def successors(self, key: K, g: float, count: int) -> Iterable[Successor[K, P_co]]: ...
 
-    def count_to_go(self, key: K) -> int:
+    def count_to_go(self, key: K) -> float:
         """A lower bound on the stops and turns still to come after `key` (0 will do)."""
         ...
 
@@ -61,16 +61,17 @@ def astar(
 ) -> list[tuple[K, float, P | None]]:
     """The cheapest path of (state, g, move payload) triples from a start state to a goal.
 
-    Among equal f the deeper entry goes first, which dives through the plateaus that waiting
-    creates. Once a goal is reached, up to `tie_budget` more entries of the same f are
-    looked at for an equally early goal with fewer stops and turns (entries that cannot end
-    with a lower count than the goal's, by `env.count_to_go`, are skipped).
+    Entries go by f, then by the least count of stops and turns they can end with (their
+    count plus `env.count_to_go`), then deeper first: the plateaus that waiting creates are
+    searched for the calmest route first. Once a goal is reached, up to `tie_budget` more
+    entries of the same f that could still end with a lower count are looked at (with an
+    inconsistent count bound one may come late).
     """
     tie = itertools.count()
     best: dict[K, tuple[float, int]] = {}
     parent: dict[K, tuple[K | None, P | None]] = {}
     expanded: set[K] = set()
-    heap: list[tuple[float, float, int, int, K, tuple[float, int]]] = []
+    heap: list[tuple[float, float, float, int, K, tuple[float, int]]] = []
 
     def push(key: K, g: float, count: int, h: float, came_from: K | None,
              payload: P | None) -> None:
@@ -81,7 +82,8 @@ def astar(
         best[key] = cost
         parent[key] = (came_from, payload)
         # f rounded to the tolerance so that float noise does not decide ties.
-        heapq.heappush(heap, (round(g + h, 6), -g, count, next(tie), key, cost))
+        heapq.heappush(heap, (round(g + h, 6), count + env.count_to_go(key), -g, next(tie), key,
+                              cost))
         hooks.on_generate(key, g)
 
     for key, g, count, h, payload in env.start_states():
@@ -101,16 +103,16 @@ def astar(
     goal_f, goal_count = math.inf, 0
     extra = 0
     while heap:
-        f, _, count, _, key, cost = heapq.heappop(heap)
+        f, least, _, _, key, cost = heapq.heappop(heap)
         if best[key] is not cost:
             continue  # superseded by a better entry
         if goal is not None:
             if f > goal_f or extra >= tie_budget:
                 break
-            if count + env.count_to_go(key) >= goal_count:
+            if least >= goal_count:
                 continue
             extra += 1
-        g = cost[0]
+        g, count = cost
         reopened = key in expanded
         expanded.add(key)
         hooks.on_expand(key, g, reopened)

@@ -93,7 +93,8 @@ class SippEnvironment:
         # and count: a later run whose times are all covered there, with no fewer stops
         # and turns, has nothing new ahead of it (what lies ahead depends only on when it
         # enters, how, and its count), so it keeps only its uncovered times.
-        self._line = self._goal_line()
+        self._n = wmap.arc_count
+        self._line: set[int] | None = None  # built on first use (no count table)
         # (arc length, from a stop?) -> times to stop at its head and to pass it at speed.
         self._arc_times: dict[tuple[float, bool], tuple[float | None, float | None]] = {}
         self._entered: dict[tuple[int, bool], dict[int, list[Span]]] = {}
@@ -122,21 +123,29 @@ class SippEnvironment:
         else:
             yield from self._leave(key, g, count)
 
-    def count_to_go(self, key: StateKey | Run) -> int:
+    def count_to_go(self, key: StateKey | Run) -> float:
         """Stops and turns still to come at least: a run's own stop is in its count, and it
         needs one more unless it heads straight for the goal; a stopped vehicle away from the
         goal must run and stop again, and turn first unless straight on leads there."""
+        counts = self.h.counts
         if isinstance(key, Run):
-            return 0 if key.arc in self._line else 1
+            if counts:  # exact: from a stop turned onto the arc (P), or at speed on it (Q)
+                return counts[key.arc + (0 if key.parent is None else self._n)]
+            return 0 if key.arc in self._goal_line() else 1
         node, arc_in, _ = key
         if node == self.goal:
             return 0
+        if counts and arc_in >= 0:
+            return counts[2 * self._n + arc_in]
         ahead = self.map.straight_next[arc_in] if arc_in >= 0 else self.map.out_arcs[node]
-        return 1 if any(b in self._line for b in ahead) else 2
+        line = self._goal_line()
+        return 1 if any(b in line for b in ahead) else 2
 
     def _goal_line(self) -> set[int]:
         """The arcs from which straight on, with no turn, leads to the goal."""
-        line = set(self.map.in_arcs[self.goal])
+        if self._line is not None:
+            return self._line
+        line = self._line = set(self.map.in_arcs[self.goal])
         stack = list(line)
         while stack:
             a = stack.pop()
