@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import math
 import threading
+from array import array
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -28,11 +30,12 @@ from scipy.sparse.csgraph import dijkstra
 from app.core.graph import WarehouseMap
 from app.core.kinematics import VehicleProfile, turn_angle
 
-__all__ = ["HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
+__all__ = ["COUNT_UNREACHABLE", "HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
 
 HEURISTICS = ("exact", "paper", "manhattan", "euclidean")
 _AXIS_EPS = 1e-9
 _COUNT_NUDGE = 1e-6
+COUNT_UNREACHABLE = 65535  # the largest value of an unsigned 16-bit count
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,19 +43,23 @@ class HeuristicTable:
     name: str  # what was asked for
     used: str  # what ran (a fallback says so)
     target: int
-    stop: list[float]  # per arc: stopped at its head, heading along it
-    passing: list[float]  # per arc: running through its head at speed, straight on
-    departure: list[float]  # per arc: stopped at its tail, turned onto it (exact only)
-    nodes: list[float]  # per node (coordinate heuristics only)
+    # Typed arrays, not lists: 8 bytes a value instead of 32 (a pointer and a float
+    # object), for ~30 ns more per lookup; a table of a 40k-cell map stays a few MiB.
+    stop: Sequence[float]  # per arc: stopped at its head, heading along it
+    passing: Sequence[float]  # per arc: running through its head at speed, straight on
+    departure: Sequence[float]  # per arc: stopped at its tail, turned onto it (exact only)
+    nodes: Sequence[float]  # per node (coordinate heuristics only)
     #: Fewest stops and turns still to come, ignoring other vehicles, per state of the
     #: exact graph (P_b at b, Q_b at n + b, Z_b at 2n + b, see `_ExactGraph`; exact only).
-    counts: list[float] = field(default_factory=list)
+    #: Unreachable states hold COUNT_UNREACHABLE, a bound no route comes near.
+    counts: Sequence[int] = ()
 
     @property
     def nbytes(self) -> int:
-        # A Python float in a list costs its pointer and its object.
-        lists = (self.stop, self.passing, self.departure, self.nodes, self.counts)
-        return 32 * sum(len(values) for values in lists)
+        parts = (self.stop, self.passing, self.departure, self.nodes, self.counts)
+        unique = {id(p): p for p in parts}.values()  # stop and passing may be one array
+        return sum(p.itemsize * len(p) if isinstance(p, array) else 32 * len(p)
+                   for p in unique)
 
     def at_start(self, wmap: WarehouseMap, profile: VehicleProfile, node: int,
                  heading: float | None) -> float:
@@ -159,6 +166,16 @@ class _ExactGraph:
         return np.floor(np.asarray(dist) + 1e-3)
 
 
+def _floats(values: np.ndarray) -> array[float]:
+    return array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
+def _counts(values: np.ndarray) -> array[int]:
+    clipped = np.where(np.isfinite(values), np.minimum(values, COUNT_UNREACHABLE),
+                       COUNT_UNREACHABLE)
+    return array("H", clipped.astype(np.uint16).tobytes())
+
+
 def build_table(
     wmap: WarehouseMap,
     profile: VehicleProfile,
@@ -181,14 +198,14 @@ def build_table(
             for c in wmap.straight_next[arc.index]:
                 passing[arc.index] = min(passing[arc.index], moving[c])
         return HeuristicTable(
-            name, "exact", target, stop.tolist(), passing.tolist(), departure.tolist(), [],
-            graph.counts(wmap, target).tolist(),
+            name, "exact", target, _floats(stop), _floats(passing), _floats(departure),
+            array("d"), _counts(graph.counts(wmap, target)),
         )
     if name not in HEURISTICS:
         raise ValueError(f"unknown heuristic {name!r}")
     values, used = _coordinate_values(wmap, profile, name, target)
-    per_arc = values[heads].tolist() if wmap.arc_count else []
-    return HeuristicTable(name, used, target, per_arc, per_arc, [], values.tolist())
+    per_arc = _floats(values[heads]) if wmap.arc_count else array("d")
+    return HeuristicTable(name, used, target, per_arc, per_arc, array("d"), _floats(values))
 
 
 class HeuristicCache:
