@@ -10,11 +10,8 @@ the ratio route/healthz. Usage: `.venv/bin/python bench/http_bench.py [--seconds
 from __future__ import annotations
 
 import argparse
-import os
 import random
-import socket
 import statistics
-import subprocess
 import sys
 import threading
 import time
@@ -23,33 +20,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from serving import ServiceProcess, free_port  # noqa: E402
 
 from app.client import AgvClient  # noqa: E402
 
 MAP = "paper-8x8"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def start_server(port: int) -> subprocess.Popen[bytes]:
-    env = dict(os.environ, AGV_PORT=str(port), AGV_HOST="127.0.0.1")
-    proc = subprocess.Popen([str(ROOT / ".venv/bin/agv-planner"), "serve"], cwd=ROOT, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 30
-    while time.time() < deadline:
-        try:
-            with AgvClient(url) as c:
-                c.healthz()
-            return proc
-        except Exception:
-            time.sleep(0.2)
-    proc.kill()
-    raise SystemExit("the server did not come up")
 
 
 def load(url: str, threads: int, seconds: float,
@@ -105,9 +82,10 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=4)
     args = parser.parse_args()
     port = free_port()
-    proc = start_server(port)
-    url = f"http://127.0.0.1:{port}"
+    service = ServiceProcess([str(ROOT / ".venv/bin/agv-planner"), "serve"],
+                             {"AGV_HOST": "127.0.0.1", "AGV_PORT": str(port)}, port)
     try:
+        url = service.wait()
         rows = []
         for name, make in (("GET /healthz", healthz),
                            ("POST routes, dry_run", dry_route),
@@ -115,8 +93,7 @@ def main() -> None:
             rate, lat = load(url, args.threads, args.seconds, make)
             rows.append((name, rate, statistics.median(lat), lat[int(0.99 * (len(lat) - 1))]))
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        service.stop()
     base = rows[0][1]
     print(f"paper-8x8, {args.threads} threads, {args.seconds:.0f} s each, keep-alive httpx")
     print("| request | req/s | p50 ms | p99 ms | req/s ÷ healthz |")

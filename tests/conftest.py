@@ -5,26 +5,26 @@ from __future__ import annotations
 
 import contextlib
 import os
-import socket
 import subprocess
 import tempfile
 import threading
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import httpx
 import pytest
 import uvicorn
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
+from serving import free_port, wait_healthy
 
 from app.cli import Server
 from app.main import create_app
 from app.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
+__all__ = ["ROOT", "free_port", "make_app", "server_env", "subprocess_server",
+           "threaded_server", "wait_healthy"]
 #: The settings tests start from: the environment of whoever runs them does not leak in.
 BASE: dict[str, Any] = {"api_keys": [], "demo_map": True, "host": "127.0.0.1", "port": 8000}
 
@@ -42,25 +42,6 @@ def app_factory() -> Callable[..., FastAPI]:
 def client() -> Iterator[TestClient]:
     with TestClient(make_app()) as c:
         yield c
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def wait_healthy(url: str, timeout: float = 30.0,
-                 proc: subprocess.Popen[Any] | None = None) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc is not None and proc.poll() is not None:
-            raise RuntimeError(f"the server exited with {proc.returncode}")
-        with contextlib.suppress(httpx.HTTPError):
-            if httpx.get(f"{url}/healthz", timeout=1.0).status_code == 200:
-                return
-        time.sleep(0.05)
-    raise RuntimeError(f"{url}/healthz did not answer within {timeout} s")
 
 
 @contextlib.contextmanager

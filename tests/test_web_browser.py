@@ -7,21 +7,16 @@ second window, the API-key prompt, and the redraw time on the 161×63 warehouse 
 from __future__ import annotations
 
 import json
-import os
-import socket
 import statistics
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
+from serving import ServiceProcess
 
 ROOT = Path(__file__).resolve().parents[1]
-APP = "app.main:app"
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                  "--no-first-run", "--disable-background-networking",
@@ -39,53 +34,11 @@ playwright_api = pytest.importorskip("playwright.sync_api")
 
 
 # -- a real server ------------------------------------------------------------------------------
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class Server:
-    """A uvicorn subprocess serving the app; `wait()` blocks until it answers /healthz."""
-
-    def __init__(self, **env_extra: str) -> None:
-        port = _free_port()
-        env = {k: v for k, v in os.environ.items() if k != "AGV_API_KEYS"} | env_extra
-        self.url = f"http://127.0.0.1:{port}"
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "uvicorn", APP, "--host", "127.0.0.1", "--port", str(port),
-             "--log-level", "warning", "--timeout-graceful-shutdown", "1"],
-            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-        )
-
-    def wait(self) -> str:
-        deadline = time.monotonic() + 30
-        while True:
-            if self.proc.poll() is not None:
-                err = self.proc.stderr.read() if self.proc.stderr else ""
-                pytest.fail(f"uvicorn exited with {self.proc.returncode}: {err}")
-            try:
-                if httpx.get(f"{self.url}/healthz", timeout=1).status_code == 200:
-                    return self.url
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail("uvicorn did not answer /healthz within 30 s")
-            time.sleep(0.1)
-
-    def stop(self) -> None:
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-
-
 @pytest.fixture(scope="module")
-def servers() -> Iterator[dict[str, Server]]:
+def servers() -> Iterator[dict[str, ServiceProcess]]:
     """An open service and one with API keys, started side by side."""
-    both = {"open": Server(), "keyed": Server(AGV_API_KEYS="k-right,k-other")}
+    both = {"open": ServiceProcess(),
+            "keyed": ServiceProcess(env={"AGV_API_KEYS": "k-right,k-other"})}
     try:
         yield both
     finally:
@@ -94,7 +47,7 @@ def servers() -> Iterator[dict[str, Server]]:
 
 
 @pytest.fixture(scope="module")
-def server(servers: dict[str, Server]) -> str:
+def server(servers: dict[str, ServiceProcess]) -> str:
     return servers["open"].wait()
 
 
@@ -288,7 +241,7 @@ def test_page_requests_draws_animates_and_updates_live(server: str, browser: Any
     ctx2.close()
 
 
-def test_page_asks_for_an_api_key(servers: dict[str, Server], browser: Any) -> None:
+def test_page_asks_for_an_api_key(servers: dict[str, ServiceProcess], browser: Any) -> None:
     url = servers["keyed"].wait()
     ctx, page, _ = open_page(browser, f"{url}/")
     dialog = page.locator("#key-dialog")

@@ -9,11 +9,7 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 import queue
-import socket
-import subprocess
-import sys
 import threading
 import time
 import uuid
@@ -24,52 +20,17 @@ from typing import Any
 
 import httpx
 import pytest
+from serving import ServiceProcess
 
 ROOT = Path(__file__).resolve().parents[1]
-APP = "app.main:app"
 KEPT = 1000  # events kept per map (the contract's "last 1,000")
 
 
 # -- a real server ------------------------------------------------------------------------------
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture(scope="module")
 def base_url() -> Iterator[str]:
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if k != "AGV_API_KEYS"}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "uvicorn", APP, "--host", "127.0.0.1", "--port", str(port),
-         "--log-level", "warning", "--timeout-graceful-shutdown", "1"],
-        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-    )
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 30
-    while True:
-        if proc.poll() is not None:
-            err = proc.stderr.read() if proc.stderr else ""
-            pytest.fail(f"uvicorn exited with {proc.returncode}: {err}")
-        try:
-            if httpx.get(f"{url}/healthz", timeout=1).status_code == 200:
-                break
-        except httpx.HTTPError:
-            pass
-        if time.monotonic() > deadline:
-            proc.kill()
-            pytest.fail("uvicorn did not answer /healthz within 30 s")
-        time.sleep(0.1)
-    try:
-        yield url
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    with ServiceProcess() as service:
+        yield service.wait()
 
 
 @pytest.fixture
