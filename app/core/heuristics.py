@@ -150,6 +150,10 @@ class _ExactGraph:
             shape=(self.size, self.size),
         )
         self.arc_count = n
+        # Every (a, c) with c straight on after a, as two index arrays.
+        pairs = [(a, c) for a in range(n) for c in wmap.straight_next[a]]
+        self.straight_from = np.asarray([a for a, _ in pairs], dtype=np.int64)
+        self.straight_to = np.asarray([c for _, c in pairs], dtype=np.int64)
 
     def distances(self, wmap: WarehouseMap, target: int) -> np.ndarray:
         sources = [2 * self.arc_count + a for a in wmap.in_arcs[target]]
@@ -194,9 +198,7 @@ def build_table(
         stop[heads == target] = 0.0
         # Running through head(a) straight on: continue on some c, i.e. moving at tail(c).
         passing = np.full(n, np.inf)
-        for arc in wmap.arcs:
-            for c in wmap.straight_next[arc.index]:
-                passing[arc.index] = min(passing[arc.index], moving[c])
+        np.minimum.at(passing, graph.straight_from, moving[graph.straight_to])
         return HeuristicTable(
             name, "exact", target, _floats(stop), _floats(passing), _floats(departure),
             array("d"), _counts(graph.counts(wmap, target)),
