@@ -15,7 +15,7 @@ from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, No
 from app.core.events import EventLog
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
-from app.core.kinematics import TIME_EPS, VehicleProfile
+from app.core.kinematics import TIME_EPS, VehicleProfile, format_span
 from app.core.planner import plan_route
 from app.core.reservations import NodeWindow, ReservationTable
 from app.core.route import Route
@@ -219,8 +219,8 @@ class Fleet:
             if blockers:
                 b = blockers[0]
                 raise Conflict(
-                    f"node {node!r} is held by {b.holder!r} ({b.kind} window from "
-                    f"{_time(b.start)} to {_time(b.end)}): the AGV cannot stand there then"
+                    f"node {node!r} is held by {b.holder!r} ({b.kind} window "
+                    f"{format_span(b.start, b.end)}): the AGV cannot stand there then"
                 )
             if self._is_new(agv_id) and len(self.routes) + len(self.idle) >= self.max_agvs:
                 raise LimitReached(f"this map already has {self.max_agvs} AGVs, the limit")
@@ -256,8 +256,8 @@ class Fleet:
             if blockers:
                 b = blockers[0]
                 raise Conflict(
-                    f"node {node!r} is held by {b.holder!r} ({b.kind} window from "
-                    f"{_time(b.start)} to {_time(b.end)}), which overlaps the hold"
+                    f"node {node!r} is held by {b.holder!r} ({b.kind} window "
+                    f"{format_span(b.start, b.end)}), which overlaps the hold"
                 )
             window = NodeWindow(self.table.next_id(), "hold", holder, index, start, stop)
             self.table.add(window)
@@ -291,11 +291,3 @@ class Fleet:
         """Forget every window that ended before `before`."""
         with self.lock:
             return self.table.prune(before)
-
-
-def _time(t: float) -> str:
-    if t == math.inf:
-        return "no end"
-    if t == -math.inf:
-        return "always"
-    return f"{t:.6g} s"

@@ -61,6 +61,17 @@ class HeuristicTable:
         return sum(p.itemsize * len(p) if isinstance(p, array) else 32 * len(p)
                    for p in unique)
 
+    def node_values(self, wmap: WarehouseMap) -> Sequence[float]:
+        """A lower bound per node, whatever the heading: `nodes`, or for the exact table the
+        least of its stop values over the arcs into each node."""
+        if self.nodes:
+            return self.nodes
+        values = [math.inf] * wmap.node_count
+        values[self.target] = 0.0
+        for arc in wmap.arcs:
+            values[arc.head] = min(values[arc.head], self.stop[arc.index])
+        return values
+
     def at_start(self, wmap: WarehouseMap, profile: VehicleProfile, node: int,
                  heading: float | None) -> float:
         """Lower bound from a stopped start with a given (or free) heading."""

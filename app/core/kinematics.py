@@ -12,12 +12,19 @@ from dataclasses import dataclass
 
 from app.core.errors import InvalidProfile
 
-__all__ = ["STRAIGHT_DEGREES", "TIME_EPS", "VehicleProfile", "turn_angle"]
+__all__ = ["STRAIGHT_DEGREES", "TIME_EPS", "VehicleProfile", "format_span", "turn_angle"]
 
 #: Tolerance of every time comparison (§4).
 TIME_EPS = 1e-6
 #: A change of heading under this many degrees counts as straight on (§1).
 STRAIGHT_DEGREES = 1.0
+
+
+def format_span(start: float, end: float) -> str:
+    """A window's times for a message: "[12.5, 30] s", with −∞ (always) and ∞ (no end)."""
+    lo = "−∞" if start == -math.inf else f"{start:.6g}"
+    hi = "∞" if end == math.inf else f"{end:.6g}"
+    return f"[{lo}, {hi}] s"
 
 
 def turn_angle(heading_from: float, heading_to: float) -> float:

@@ -49,7 +49,7 @@ class PaperEnvironment:
         self.start_time = start_time
         self.start_heading = start_heading
         # Node heuristics: any arc into a node carries the node's value for these tables.
-        self.node_h = heuristic.nodes or _node_values(wmap, heuristic)
+        self.node_h = heuristic.node_values(wmap)
         # The heading each node was best entered with (the A* keeps node and g; the paper's
         # entry also keeps the heading, which we track beside it).
         self.heading_at: dict[int, float | None] = {start: start_heading}
@@ -147,10 +147,3 @@ class PaperEnvironment:
             heading_in = prev_heading = arc.heading
             arc_in = arc.index
         return steps
-
-
-def _node_values(wmap: WarehouseMap, heuristic: HeuristicTable) -> list[float]:
-    values = [0.0] * wmap.node_count
-    for arc in wmap.arcs:
-        values[arc.head] = heuristic.stop[arc.index]
-    return values

@@ -224,23 +224,20 @@ class ReservationTable:
         self, lane: int, start: float, end: float, exclude: str | None = None
     ) -> Iterator[LaneWindow]:
         """Lane windows of other holders whose span may touch [start, end]."""
-        bucket = self._lanes.get(lane)
-        if bucket is None:
-            return
-        earliest = start - self._lane_longest[lane] - TIME_EPS
-        for w in bucket.irange_key(earliest, end + TIME_EPS):
-            if w.holder != exclude and w.end > start - TIME_EPS:
-                yield w
+        return self.lane_windows_from(lane, start, exclude, end + TIME_EPS)
 
     def lane_windows_from(
-        self, lane: int, start: float, exclude: str | None = None
+        self, lane: int, start: float, exclude: str | None = None,
+        starting_by: float | None = None,
     ) -> Iterator[LaneWindow]:
-        """Lane windows of other holders that end after `start`, by their start."""
+        """Lane windows of other holders that end after `start` (and start no later than
+        `starting_by`, if given), by their start."""
         bucket = self._lanes.get(lane)
         if bucket is None:
             return
+        # No window is longer than the lane's longest: none starting before this ends late.
         earliest = start - self._lane_longest[lane] - TIME_EPS
-        for w in bucket.irange_key(earliest, None):
+        for w in bucket.irange_key(earliest, starting_by):
             if w.holder != exclude and w.end > start - TIME_EPS:
                 yield w
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from app.core.graph import WarehouseMap
-from app.core.kinematics import TIME_EPS
+from app.core.kinematics import TIME_EPS, format_span
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable, overlaps
 from app.core.route import Route
 
@@ -53,8 +53,9 @@ def find_conflicts(
     for w in nodes:
         for other in table.node_blockers(w.node, w.start, w.end, exclude=holder):
             found.append(
-                f"node conflict at node {wmap.node_ids[w.node]!r}: {_span(w.start, w.end)} "
-                f"overlaps {other.holder!r}'s {other.kind} window {_span(other.start, other.end)}"
+                f"node conflict at node {wmap.node_ids[w.node]!r}: "
+                f"{format_span(w.start, w.end)} overlaps {other.holder!r}'s {other.kind} "
+                f"window {format_span(other.start, other.end)}"
             )
             if len(found) >= limit:
                 return found
@@ -65,19 +66,13 @@ def find_conflicts(
             if other_lane.direction != lw.direction:
                 if overlaps(other_lane.start, other_lane.end, lw.start, lw.end):
                     found.append(f"head-on conflict on {where} with {other_lane.holder!r} "
-                                 f"at {_span(lw.start, lw.end)}")
+                                 f"at {format_span(lw.start, lw.end)}")
             elif (lw.start - other_lane.start) * (lw.end - other_lane.end) < 0 and (
                 abs(lw.start - other_lane.start) > TIME_EPS
                 and abs(lw.end - other_lane.end) > TIME_EPS
             ):
                 found.append(f"overtaking on {where}: {other_lane.holder!r} is passed at "
-                             f"{_span(lw.start, lw.end)}")
+                             f"{format_span(lw.start, lw.end)}")
             if len(found) >= limit:
                 return found
     return found
-
-
-def _span(start: float, end: float) -> str:
-    lo = "−∞" if start == -math.inf else f"{start:.6g}"
-    hi = "∞" if end == math.inf else f"{end:.6g}"
-    return f"[{lo}, {hi}] s"
