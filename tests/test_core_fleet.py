@@ -171,3 +171,17 @@ def test_a_late_goal_around_a_corner_waits_once_and_turns_once() -> None:
     turns = sum(1 for s in r.steps if s.tnode and s.heading_in is not None
                 and s.heading_out is not None and s.heading_in != s.heading_out)
     assert (r.stops, turns) == (3, 1), [(s.node, s.atime, s.dtime) for s in r.steps]
+
+
+def test_a_hold_under_an_agvs_id_survives_progress_and_is_announced_when_released() -> None:
+    fl = fleet()
+    r = fl.plan("A", 1, 8, 0.0, "E")
+    hold = fl.add_hold("A", 30, 0.0, 100.0)  # kept for A: others plan around it
+    fl.progress("A", node=5)
+    fl.progress("A", at_time=r.arrival_time)
+    assert fl.table.get(hold.id) is not None
+    last = fl.events.since(0) or []
+    fl.release_route("A")
+    new = fl.events.since(last[-1].id) or []
+    assert [e.type for e in new] == ["hold.removed", "route.released"]
+    assert fl.table.get(hold.id) is None

@@ -17,7 +17,7 @@ from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile, format_span
 from app.core.planner import plan_route
-from app.core.reservations import NodeWindow, ReservationTable
+from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route
 from app.core.validation import route_windows
 
@@ -156,7 +156,7 @@ class Fleet:
             if route is None:
                 raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
             self._progress.pop(agv_id, None)
-            self.table.release_holder(agv_id)
+            self._release_all(agv_id)
             self.events.append("route.released", route)
             return route
 
@@ -184,7 +184,7 @@ class Fleet:
             else:
                 assert at_time is not None
                 ends = [w for w in self.table.holder_windows(agv_id)
-                        if w.end <= at_time + TIME_EPS]
+                        if _of_a_route(w) and w.end <= at_time + TIME_EPS]
                 for w in ends:
                     self.table.remove(w.id)
                 released = len(ends)
@@ -197,10 +197,18 @@ class Fleet:
             self.events.append("progress", payload)
             return released
 
+    def _release_all(self, agv_id: str) -> None:
+        """Release everything held under the AGV's id; holds placed under it say so."""
+        for w in self.table.release_holder(agv_id):
+            if isinstance(w, NodeWindow) and w.kind == "hold":
+                self.events.append("hold.removed", w)
+
     def _release_before(self, agv_id: str, route: Route, step: int) -> int:
         current = set(route.window_ids)
         count = 0
         for w in self.table.holder_windows(agv_id):
+            if not _of_a_route(w):
+                continue  # a hold under the AGV's id stays until it is removed
             if w.id not in current or (w.step is not None and w.step < step):
                 self.table.remove(w.id)
                 count += 1
@@ -226,7 +234,7 @@ class Fleet:
                 raise LimitReached(f"this map already has {self.max_agvs} AGVs, the limit")
             if agv_id in self.routes:
                 self.release_route(agv_id)
-            self.table.release_holder(agv_id)
+            self._release_all(agv_id)
             window = NodeWindow(self.table.next_id(), "idle", agv_id, index, start, math.inf)
             self.table.add(window)
             idle = IdleAgv(agv_id, index, parsed, since, window.id)
@@ -241,7 +249,7 @@ class Fleet:
             self.routes.pop(agv_id, None)
             self._progress.pop(agv_id, None)
             self.idle.pop(agv_id, None)
-            self.table.release_holder(agv_id)
+            self._release_all(agv_id)
             self.events.append("agv.removed", {"agv_id": agv_id})
 
     def add_hold(self, holder: str, node: NodeId, start: float, end: float | None
@@ -291,3 +299,7 @@ class Fleet:
         """Forget every window that ended before `before`."""
         with self.lock:
             return self.table.prune(before)
+
+
+def _of_a_route(window: NodeWindow | LaneWindow) -> bool:
+    return isinstance(window, LaneWindow) or window.kind == "route"
