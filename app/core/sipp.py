@@ -89,14 +89,14 @@ class SippEnvironment:
         self.start_heading = start_heading
         self.start_latest = start_latest
         self._safe: dict[int, SafeIntervals] = {}
-        # Absolute times at which some run already enters an arc, per (arc, from a stop?)
-        # and count: a later run whose times are all covered there, with no fewer stops
-        # and turns, has nothing new ahead of it (what lies ahead depends only on when it
-        # enters, how, and its count), so it keeps only its uncovered times.
         self._n = wmap.arc_count
         self._line: set[int] | None = None  # built on first use (no count table)
         # (arc length, from a stop?) -> times to stop at its head and to pass it at speed.
         self._arc_times: dict[tuple[float, bool], tuple[float | None, float | None]] = {}
+        # Absolute times at which some run already enters an arc, per (arc, from a stop?)
+        # and count: a later run whose times are all covered there, with no fewer stops
+        # and turns, has nothing new ahead of it (what lies ahead depends only on when it
+        # enters, how, and its count), so it keeps only its uncovered times.
         self._entered: dict[tuple[int, bool], dict[int, list[Span]]] = {}
         # The goal must be reached in its last safe interval: no arrival before it starts,
         # a bound that lifts every f below it (and none if the goal is never free for good).
@@ -124,9 +124,10 @@ class SippEnvironment:
             yield from self._leave(key, g, count)
 
     def count_to_go(self, key: StateKey | Run) -> float:
-        """Stops and turns still to come at least: a run's own stop is in its count, and it
-        needs one more unless it heads straight for the goal; a stopped vehicle away from the
-        goal must run and stop again, and turn first unless straight on leads there."""
+        """Stops and turns still to come at least. With the exact table, its counts (the
+        empty map's fewest). Otherwise: a run's own stop is in its count, and it needs one
+        more unless it heads straight for the goal; a stopped vehicle away from the goal
+        must run and stop again, and turn first unless straight on leads there."""
         counts = self.h.counts
         if isinstance(key, Run):
             if counts:  # exact: from a stop turned onto the arc (P), or at speed on it (Q)
