@@ -189,7 +189,7 @@ def peak_rss_mib() -> float:
 # -- fleets ----------------------------------------------------------------------------------
 def new_fleet(name: str, wmap: WarehouseMap, profile: VehicleProfile,
               cache: HeuristicCache | None = None) -> Fleet:
-    return Fleet(name, wmap, profile, cache or HeuristicCache(), BIG_BUDGET,
+    return Fleet(name, wmap, profile, cache if cache is not None else HeuristicCache(), BIG_BUDGET,
                  max_agvs=100_000, clock=lambda: 0.0)
 
 

@@ -185,3 +185,12 @@ def test_a_body_that_is_not_text(client: TestClient) -> None:
         "content-type": "application/json"})
     body = assert_problem(r, 422, "validation-error")
     assert body["errors"][0]["loc"] == ["body"]
+
+
+def test_heuristic_cache_size_comes_from_the_settings() -> None:
+    # An empty cache is falsy (it has a length): the registry once swapped it for a
+    # default one, and AGV_HEURISTIC_CACHE_MB had no effect.
+    app = make_app(heuristic_cache_mb=3)
+    registry = app.state.agv.registry
+    assert registry.cache.max_bytes == 3 * 2**20
+    assert registry.get("paper-8x8").cache is registry.cache

@@ -76,7 +76,7 @@ def fleet(wmap: WarehouseMap, profile: VehicleProfile,
     """A fleet with its own heuristic cache: the shared one of core_helpers is keyed by
     ``id(map)``, which a garbage-collected map's successor may reuse (see
     test_heuristic_cache_survives_a_reused_map_id)."""
-    return Fleet("test", wmap, profile, cache or HeuristicCache())
+    return Fleet("test", wmap, profile, cache if cache is not None else HeuristicCache())
 
 
 def quarters(lo: float, hi: float) -> st.SearchStrategy[float]:

@@ -32,7 +32,8 @@ class MapRegistry:
         self.max_nodes = max_nodes
         self.max_agvs = max_agvs
         self.budget = budget or PlanningBudget()
-        self.cache = cache or HeuristicCache()
+        # Not `cache or …`: an empty cache is falsy (it has a length).
+        self.cache = cache if cache is not None else HeuristicCache()
         self.clock = clock
         self._fleets: dict[str, Fleet] = {}
         self._lock = threading.Lock()
