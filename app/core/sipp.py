@@ -138,6 +138,10 @@ class SippEnvironment:
             return 0
         if counts and arc_in >= 0:
             return counts[2 * self._n + arc_in]
+        if counts:  # the start: turned (or not) onto some arc, then that run's stop
+            h = self.start_heading
+            return min((1 + (h is not None and turn_angle(h, self.arcs[b].heading) > 0)
+                        + counts[b] for b in self.map.out_arcs[node]), default=0)
         ahead = self.map.straight_next[arc_in] if arc_in >= 0 else self.map.out_arcs[node]
         line = self._goal_line()
         return 1 if any(b in line for b in ahead) else 2
