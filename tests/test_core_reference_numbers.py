@@ -106,3 +106,42 @@ def test_heuristics_admissible_against_exact_everywhere() -> None:
             table, _ = cache.get(GRID, PAPER_PROFILE, name, target)
             for a in range(GRID.arc_count):
                 assert table.stop[a] <= exact.stop[a] + 1e-9
+
+
+def _stops_and_turns(route, start_heading: float) -> int:  # type: ignore[no-untyped-def]
+    """Runs (each ends in a stop) plus turns made standing, as the search counts them."""
+    runs = sum(1 for s in route.steps[1:] if s.tnode)
+    headings = [(start_heading, route.steps[0].heading_out)] + [
+        (s.heading_in, s.heading_out) for s in route.steps[1:] if s.tnode]
+    turns = sum(1 for h_in, h_out in headings
+                if h_in is not None and h_out is not None and h_in != h_out)
+    return runs + turns
+
+
+@pytest.mark.parametrize("blocked", [(), (20, 28, 36, 46)])
+def test_count_table_bounds_the_routes_stops_and_turns(blocked) -> None:  # type: ignore[no-untyped-def]
+    # A lower bound on every route's stops and turns; on the open grid, where the calmest
+    # route is also an earliest one, the empty map's earliest route makes exactly that many.
+    from app.core import Fleet, grid_map
+
+    wmap = grid_map(8, 8, blocked_nodes=blocked)
+    cache = HeuristicCache()
+    fl = Fleet("t", wmap, PAPER_PROFILE, cache)
+    nodes = wmap.node_ids
+    for start in nodes[::5]:
+        for goal in nodes[::7]:
+            if start == goal:
+                continue
+            for heading in ("N", "E"):
+                route = fl.plan("A", start, goal, 0.0, heading, dry_run=True)
+                table, _ = cache.get(wmap, PAPER_PROFILE, "exact", wmap.index(goal))
+                first = route.steps[1].arc_in
+                assert first is not None
+                s = wmap.index(start)
+                # The start's bound: leave along some arc (turning if need be), then that run.
+                bound = min(
+                    1 + (wmap.parse_heading(heading) != wmap.arcs[b].heading) + table.counts[b]
+                    for b in wmap.out_arcs[s]
+                )
+                made = _stops_and_turns(route, wmap.parse_heading(heading))
+                assert bound <= made if blocked else bound == made, (start, goal, heading)

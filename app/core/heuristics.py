@@ -117,8 +117,11 @@ class _ExactGraph:
     States: P_b stopped at tail(b) turned onto b; Q_b at tail(b) at speed along b;
     Z_b stopped at head(b) having arrived on b. Forward moves: P_b → Z_b, P_b → Q_c,
     Q_b → Z_b, Q_b → Q_c (c straight on after b), Z_a → P_c (rotate at head(a)).
-    Each move has a time and a count of stops and turns (Z_a → P_c counts the stop that
-    ends the run starting there, and the turn if any): one graph per weight.
+    Counts of stops and turns go on a smaller graph, one state R_b per arc ("on a run
+    along b, its stop counted"): R_b → R_c straight on costs 0, R_b → R_c for any c
+    leaving head(b) costs 1 + (1 if it turns): stop, turn, and the next run's stop. It
+    ignores which moves the kinematics rule out, so its counts are lower bounds (equal on
+    grids); P_b and Q_b take R_b's count, Z_b the best of its R_b → R_c moves.
     """
 
     def __init__(self, wmap: WarehouseMap, profile: VehicleProfile) -> None:
@@ -127,14 +130,25 @@ class _ExactGraph:
         src: list[int] = []
         dst: list[int] = []
         cost: list[float] = []
-        count: list[int] = []
+        # The count graph over R states: (from arc, to arc, stops and turns).
+        c_src: list[int] = []
+        c_dst: list[int] = []
+        c_cost: list[int] = []
+        # Every stop-and-leave move (b, c, stops and turns), for the Z states' counts.
+        stop_from: list[int] = []
+        stop_to: list[int] = []
+        stop_weight: list[int] = []
 
-        def edge(a: int, b: int, t: float | None, stops_turns: int = 0) -> None:
+        def edge(a: int, b: int, t: float | None) -> None:
             if t is not None:
                 src.append(a)
                 dst.append(b)
                 cost.append(t)
-                count.append(stops_turns)
+
+        def count_edge(a: int, b: int, stops_turns: int) -> None:
+            c_src.append(a)
+            c_dst.append(b)
+            c_cost.append(stops_turns)
 
         for arc in arcs:
             b = arc.index
@@ -145,22 +159,34 @@ class _ExactGraph:
             for c in wmap.straight_next[b]:
                 edge(b, n + c, start_to_speed)
                 edge(n + b, n + c, cruise)
+                count_edge(b, c, 0)
             for c in wmap.out_arcs[arc.head]:
                 angle = turn_angle(arc.heading, arcs[c].heading)
-                edge(2 * n + b, c, profile.rotation(angle), 1 + (angle > 0))
+                edge(2 * n + b, c, profile.rotation(angle))
+                stop_from.append(b)
+                stop_to.append(c)
+                stop_weight.append(1 + (angle > 0))
+                if c not in wmap.straight_next[b]:  # straight on, running beats stopping
+                    count_edge(b, c, 1 + (angle > 0))
         # Reversed: rows are forward heads, so a search from the target runs backwards.
         self.size = 3 * n
-        rows, cols = np.asarray(dst), np.asarray(src)
         self.reverse = csr_matrix(
-            (np.asarray(cost, dtype=float), (rows, cols)), shape=(self.size, self.size)
+            (np.asarray(cost, dtype=float), (np.asarray(dst), np.asarray(src))),
+            shape=(self.size, self.size),
         )
         # csgraph drops zero weights as "no edge": every count move costs 1e-6 more, which
         # the floor taken afterwards removes (far fewer than 10^6 moves on any path).
+        # (csr_matrix would add up repeated entries: each (b, c) is there once.)
         self.reverse_count = csr_matrix(
-            (np.asarray(count, dtype=float) + _COUNT_NUDGE, (rows, cols)),
-            shape=(self.size, self.size),
+            (np.asarray(c_cost, dtype=float) + _COUNT_NUDGE,
+             (np.asarray(c_dst, dtype=np.int64), np.asarray(c_src, dtype=np.int64))),
+            shape=(n, n),
         )
+        self.stop_from = np.asarray(stop_from, dtype=np.int64)
+        self.stop_to = np.asarray(stop_to, dtype=np.int64)
+        self.stop_weight = np.asarray(stop_weight, dtype=float)
         self.arc_count = n
+        self.heads = _heads(wmap)
         # Every (a, c) with c straight on after a, as two index arrays.
         pairs = [(a, c) for a in range(n) for c in wmap.straight_next[a]]
         self.straight_from = np.asarray([a for a, _ in pairs], dtype=np.int64)
@@ -173,12 +199,20 @@ class _ExactGraph:
         return np.asarray(dijkstra(self.reverse, directed=True, indices=sources, min_only=True))
 
     def counts(self, wmap: WarehouseMap, target: int) -> np.ndarray:
-        """Fewest stops and turns to stop at the target, per state."""
-        sources = [2 * self.arc_count + a for a in wmap.in_arcs[target]]
+        """Fewest stops and turns (at least) to stop at the target, per P/Q/Z state."""
+        sources = list(wmap.in_arcs[target])
         if not sources:
             return np.full(self.size, np.inf)
         dist = dijkstra(self.reverse_count, directed=True, indices=sources, min_only=True)
-        return np.floor(np.asarray(dist) + 1e-3)
+        runs = np.floor(np.asarray(dist) + 1e-3)
+        stopped = np.full(self.arc_count, np.inf)
+        np.minimum.at(stopped, self.stop_from, self.stop_weight + runs[self.stop_to])
+        stopped[self.heads == target] = 0.0
+        return np.concatenate([runs, runs, stopped])
+
+
+def _heads(wmap: WarehouseMap) -> np.ndarray:
+    return np.fromiter((a.head for a in wmap.arcs), dtype=np.int64, count=wmap.arc_count)
 
 
 def _floats(values: np.ndarray) -> array[float]:
@@ -198,9 +232,9 @@ def build_table(
     target: int,
     exact_graph: _ExactGraph | None = None,
 ) -> HeuristicTable:
-    heads = np.fromiter((a.head for a in wmap.arcs), dtype=np.int64, count=wmap.arc_count)
     if name == "exact":
         graph = exact_graph or _ExactGraph(wmap, profile)
+        heads = graph.heads
         dist = graph.distances(wmap, target)
         n = wmap.arc_count
         departure = dist[:n]
@@ -217,6 +251,7 @@ def build_table(
     if name not in HEURISTICS:
         raise ValueError(f"unknown heuristic {name!r}")
     values, used = _coordinate_values(wmap, profile, name, target)
+    heads = _heads(wmap)
     per_arc = _floats(values[heads]) if wmap.arc_count else array("d")
     return HeuristicTable(name, used, target, per_arc, per_arc, array("d"), _floats(values))
 

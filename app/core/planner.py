@@ -114,8 +114,8 @@ def _reachable(
     """Whether the goal can be reached at all once nodes held for good (from before the
     start time on, by someone else) are taken as walls."""
     walls = {
-        w.node for w in table.node_windows()
-        if w.end == math.inf and w.holder != agv_id
+        w.node for w in table.endless_windows()
+        if w.holder != agv_id
         and w.start <= start_time + table.clearance + TIME_EPS
     }
     if goal in walls:

@@ -99,6 +99,7 @@ class ReservationTable:
         self._by_holder: dict[str, set[str]] = {}
         self._holder_nodes: dict[str, dict[int, int]] = {}
         self._safe_cache: dict[int, SafeIntervals] = {}
+        self._endless: dict[str, NodeWindow] = {}  # node windows with no end, by id
         self._ids = itertools.count(1)
 
     # -- adding and removing ---------------------------------------------------------------
@@ -113,6 +114,8 @@ class ReservationTable:
             counts = self._holder_nodes.setdefault(window.holder, {})
             counts[window.node] = counts.get(window.node, 0) + 1
             self._safe_cache.pop(window.node, None)
+            if window.end == INF:
+                self._endless[window.id] = window
         else:
             self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key)).add(window)
             longest = self._lane_longest.get(window.lane, 0.0)
@@ -120,6 +123,7 @@ class ReservationTable:
 
     def remove(self, window_id: str) -> NodeWindow | LaneWindow:
         window = self._by_id.pop(window_id)
+        self._endless.pop(window_id, None)
         ids = self._by_holder[window.holder]
         ids.discard(window_id)
         if not ids:
@@ -169,6 +173,10 @@ class ReservationTable:
 
     def __len__(self) -> int:
         return len(self._by_id)
+
+    def endless_windows(self) -> Iterable[NodeWindow]:
+        """The node windows with no end (parked, idle, open holds), in no order."""
+        return self._endless.values()
 
     def holder_windows(self, holder: str) -> list[NodeWindow | LaneWindow]:
         return [self._by_id[i] for i in self._by_holder.get(holder, ())]
