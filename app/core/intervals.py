@@ -32,14 +32,18 @@ def shifted(los: list[float], his: list[float], offset: float, lo: float, hi: fl
 
 
 def intersect(a: list[Span], b: list[Span]) -> list[Span]:
+    # The planner's innermost loop: conditional expressions instead of min/max calls.
     out: list[Span] = []
     i = j = 0
-    while i < len(a) and j < len(b):
-        lo = max(a[i][0], b[j][0])
-        hi = min(a[i][1], b[j][1])
+    na, nb = len(a), len(b)
+    while i < na and j < nb:
+        a_lo, a_hi = a[i]
+        b_lo, b_hi = b[j]
+        lo = a_lo if a_lo > b_lo else b_lo
+        hi = a_hi if a_hi < b_hi else b_hi
         if hi >= lo - _SLACK:
-            out.append((lo, max(lo, hi)))
-        if a[i][1] < b[j][1]:
+            out.append((lo, hi if hi > lo else lo))
+        if a_hi < b_hi:
             i += 1
         else:
             j += 1

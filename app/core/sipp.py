@@ -220,8 +220,10 @@ class SippEnvironment:
         if run.stop_off is not None:
             best = run.stop_off + self.h.stop[run.arc]
         if run.pass_off is not None:
-            best = min(best, run.pass_off + self.h.passing[run.arc])
-        return max(best, self.goal_free - g)
+            go = run.pass_off + self.h.passing[run.arc]
+            best = go if go < best else best
+        floor = self.goal_free - g
+        return best if best > floor else floor
 
     def _advance(self, run: Run) -> Iterator[Successor[StateKey | Run, tuple[float, float]]]:
         arc = self.arcs[run.arc]
@@ -259,15 +261,16 @@ class SippEnvironment:
             j = safe.find(arrival)
             if j > last:
                 last = j
-                yield (node, run.arc, j), arrival, run.count, \
-                    max(h, self.goal_free - arrival), (lo, arrival)
+                floor = self.goal_free - arrival
+                yield (node, run.arc, j), arrival, run.count, h if h > floor else floor, \
+                    (lo, arrival)
 
     def _uncovered(
         self, arc: int, stopped: bool, enter: float, allowed: list[Span], count: int
     ) -> list[Span]:
         """The departures in `allowed` whose time of entering `arc` (at offset `enter`) no
         run with at most `count` stops and turns has entered it at yet; recorded."""
-        times = [(lo + enter, hi + enter) for lo, hi in allowed]
+        times = allowed if enter == 0.0 else [(lo + enter, hi + enter) for lo, hi in allowed]
         levels = self._entered.get((arc, stopped))
         if levels is None:
             self._entered[(arc, stopped)] = {count: times}
