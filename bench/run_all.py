@@ -5,10 +5,10 @@
 
 Each benchmark is its own script (see its docstring) run as a subprocess with --json; two
 run side by side (--jobs). Sizes are chosen so that the whole run takes under 10 minutes
-on a 2-core machine; --full runs the sizes the issues name in full (scale up to 1,000
-AGVs, every heuristic on every query), which takes far longer. Only the part of
-docs/benchmarks.md between the `bench:begin` and `bench:end` markers is rewritten; the
-notes after it are kept.
+on a 2-core machine (the scale benchmark takes one core for most of it, the others share
+the second); --full runs more requests per level and per heuristic, which takes longer.
+Only the part of docs/benchmarks.md between the `bench:begin` and `bench:end` markers is
+rewritten; the notes after it are kept.
 """
 
 from __future__ import annotations
@@ -30,22 +30,21 @@ ROOT = HERE.parent
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
 
 QUICK: dict[str, list[str]] = {
-    "heuristics": ["heuristics_bench.py", "--pairs", "150", "--map-pairs",
-                   "random-64-64-10=40", "--limit", "euclidean=15"],
-    "core": ["core_bench.py", "--agvs", "100", "--queries", "60", "--limit", "manhattan=30",
-             "--limit", "euclidean=10"],
+    "scale": ["scale_bench.py", "--levels", "100,300,1000", "--queries", "25"],
+    "heuristics": ["heuristics_bench.py", "--pairs", "150"],
+    "core": ["core_bench.py", "--agvs", "100", "--queries", "150"],
     "peers": ["peers_bench.py", "--counts", "50,100", "--horizon", "300"],
-    "scale": ["scale_bench.py", "--levels", "100,300", "--queries", "10"],
     "algorithms": ["algorithms_bench.py", "--counts", "25,50,100"],
-    "profile": ["profile_core.py", "--queries", "15"],
+    "profile": ["profile_core.py", "--queries", "30"],
 }
 FULL: dict[str, list[str]] = {
     **QUICK,
-    "heuristics": ["heuristics_bench.py", "--pairs", "150"],
-    "core": ["core_bench.py", "--agvs", "100", "--queries", "150"],
-    "scale": ["scale_bench.py", "--levels", "100,300,1000", "--queries", "20"],
+    "scale": ["scale_bench.py", "--levels", "100,300,1000", "--queries", "40"],
+    "core": ["core_bench.py", "--agvs", "100", "--queries", "400"],
+    "algorithms": ["algorithms_bench.py", "--counts", "25,50,100,200"],
 }
-ORDER = ("heuristics", "core", "peers", "scale", "algorithms", "profile")
+# The longest first: it takes one worker for most of the run, the rest share the other.
+ORDER = ("scale", "heuristics", "core", "peers", "algorithms", "profile")
 
 
 def run_one(name: str, args: list[str], out_dir: Path) -> dict[str, Any]:
@@ -226,6 +225,17 @@ def sec_scale(runs: list[dict[str, Any]]) -> str:
                          f"{lv['cache_tables']} / {f(lv['cache_mib'], 0)} MiB",
                          f(lv["commit_s_total"], 0)])
     assert head is not None
+    levels = head["levels"]
+    growth = ""
+    if len(levels) >= 2:
+        lo, hi = levels[0], levels[-1]
+        per_agv = (hi["rss_mib"] - lo["rss_mib"]) * 1024 / max(1, hi["agvs"] - lo["agvs"])
+        growth = (
+            f"\n\nGrowth from {lo['agvs']} to {hi['agvs']} AGVs (×{hi['agvs'] / lo['agvs']:.0f}"
+            f" committed): warm p50 ×{hi['warm_p50'] / lo['warm_p50']:.1f}, cold p50 "
+            f"×{hi['cold_p50'] / lo['cold_p50']:.1f}, RSS +{hi['rss_mib'] - lo['rss_mib']:.0f}"
+            f" MiB ({per_agv:.0f} KiB per AGV: its windows; the cache was full, at its cap, "
+            "from the first level on).")
     return "\n".join([
         "### 4. Scale: a warehouse-20-40-10-2-2-sized map\n",
         f"{head['map']}: {head['cells']:,} free cells, {head['arcs']:,} arcs (built in "
@@ -239,7 +249,7 @@ def sec_scale(runs: list[dict[str, Any]]) -> str:
         f"{head['warm_target_ms']:.0f} ms, < 1 GiB at 1,000 AGVs.\n",
         table(["what was run", "cold p50 ms", "cold p99 ms", "cold n", "warm p50 ms",
                "warm p99 ms", "RSS MiB", "cache tables / size", "commit s (cumulative)"],
-              rows),
+              rows) + growth,
     ])
 
 
