@@ -236,6 +236,14 @@ def sec_scale(runs: list[dict[str, Any]]) -> str:
             f"×{hi['cold_p50'] / lo['cold_p50']:.1f}, RSS +{hi['rss_mib'] - lo['rss_mib']:.0f}"
             f" MiB ({per_agv:.0f} KiB per AGV: its windows; the cache was full, at its cap, "
             "from the first level on).")
+    if all("warm_under_10ms" in lv for lv in levels):
+        shares = "; ".join(
+            f"{lv['agvs']} AGVs {lv['warm_under_10ms']} / {lv['warm_under_100ms']} of "
+            f"{lv['queries']}" for lv in levels)
+        growth += (
+            f" Warm requests within 10 ms / 100 ms: {shares} (the times are far from normal: "
+            "a request is either quick or explores thousands of waiting alternatives, so the "
+            "p50 of a few dozen requests moves a lot between runs).")
     return "\n".join([
         "### 4. Scale: a warehouse-20-40-10-2-2-sized map\n",
         f"{head['map']}: {head['cells']:,} free cells, {head['arcs']:,} arcs (built in "
