@@ -102,7 +102,7 @@ def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
                 "ms": ms, "planning_ms": route.stats.planning_ms,
                 "expanded": route.stats.expanded, "generated": route.stats.generated,
                 "warm": route.stats.heuristic_warm, "arrival": route.arrival_time,
-                "travel": route.arrival_time - t,
+                "travel": route.arrival_time - t, "stops": route.stops,
             })
             arrivals[h] = route.arrival_time
         if failed:
@@ -122,6 +122,8 @@ def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
             "expanded_mean": mean(r["expanded"] for r in ok),
             "expanded_p50": pct([r["expanded"] for r in ok], 50),
             "generated_mean": mean(r["generated"] for r in ok),
+            # Standing nodes of the answer (start, waits, turns, goal): ties go to fewer.
+            "stops_mean": mean(r["stops"] for r in ok),
         }
 
     table: dict[str, Any] = {}

@@ -120,7 +120,8 @@ def sec_core(r: dict[str, Any]) -> str:
     for h, s in d["table"].items():
         rows.append([f"`{h}`, dry run against {d['agvs']} committed AGVs (n={s['n']})",
                      f(s["ms_p50"]), f(s["ms_p99"]), f(s["ms_mean"]),
-                     f(s["expanded_mean"], 1), f(s["generated_mean"], 0), s["errors"]])
+                     f(s["expanded_mean"], 1), f(s["generated_mean"], 0),
+                     f(s.get("stops_mean"), 1), s["errors"]])
     lim = ", ".join(f"{k} on the first {v}" for k, v in d.get("limits", {}).items())
     over = d["warm_p50_ms"] / d["warm_target_ms"]
     warm_verdict = "met" if d["warm_ok"] else f"missed, {over:.0f}× over"
@@ -138,7 +139,7 @@ def sec_core(r: dict[str, Any]) -> str:
         "; times are wall time of `Fleet.plan`, validation included. Cold = first request "
         "to that station (its exact table built in the request), warm = table cached.\n",
         table(["what was run", "p50 ms", "p99 ms", "mean ms", "expanded mean",
-               "generated mean", "errors"], rows),
+               "generated mean", "stopped at, mean nodes", "errors"], rows),
         f"\n- expansions exact / paper (same queries): **{f(d['ratio_exact_paper'], 3)}** "
         f"(target ≤ {d['ratio_target']}: {'met' if d['ratio_ok'] else 'missed'})",
         f"- p50 warm (exact): **{f(d['warm_p50_ms'])} ms** (target ≤ {d['warm_target_ms']} ms: "
