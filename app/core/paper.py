@@ -14,10 +14,9 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
-from app.core.graph import WarehouseMap
-from app.core.heuristics import HeuristicTable
-from app.core.kinematics import VehicleProfile, turn_angle
-from app.core.reservations import ReservationTable, overlaps
+from app.core.kinematics import turn_angle
+from app.core.request import PlanRequest, RequestEnvironment
+from app.core.reservations import overlaps
 from app.core.route import Step
 from app.core.search import Successor
 
@@ -27,33 +26,16 @@ PaperKey = int  # the node
 _Move = tuple[int, float, bool]  # (arc taken, heading into m, waited before m)
 
 
-class PaperEnvironment:
-    def __init__(
-        self,
-        wmap: WarehouseMap,
-        profile: VehicleProfile,
-        table: ReservationTable,
-        heuristic: HeuristicTable,
-        agv_id: str,
-        start: int,
-        goal: int,
-        start_time: float,
-        start_heading: float | None,
-    ) -> None:
-        self.map = wmap
-        self.profile = profile
-        self.table = table
-        self.agv = agv_id
-        self.start = start
-        self.goal = goal
-        self.start_time = start_time
-        self.start_heading = start_heading
+class PaperEnvironment(RequestEnvironment):
+    def __init__(self, request: PlanRequest) -> None:
+        super().__init__(request)
+        self.f_floor = -math.inf  # the paper knows no bound on the goal's time
         # Node heuristics: any arc into a node carries the node's value for these tables.
-        self.node_h = heuristic.node_values(wmap)
+        self.node_h = self.h.node_values(self.map)
         # The heading each node was best entered with (the A* keeps node and g; the paper's
         # entry also keeps the heading, which we track beside it).
-        self.heading_at: dict[int, float | None] = {start: start_heading}
-        self._best: dict[int, float] = {start: start_time}
+        self.heading_at: dict[int, float | None] = {self.start: self.start_heading}
+        self._best: dict[int, float] = {self.start: self.start_time}
 
     def start_states(self) -> Iterator[Successor[PaperKey, _Move]]:
         yield (

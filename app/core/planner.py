@@ -15,6 +15,7 @@ from app.core.graph import WarehouseMap
 from app.core.heuristics import HEURISTICS, HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile
 from app.core.paper import PaperEnvironment
+from app.core.request import PlanRequest
 from app.core.reservations import ReservationTable
 from app.core.route import PlanStats, Route
 from app.core.search import NoPath, astar
@@ -81,13 +82,10 @@ def plan_route(
 
     counter = BudgetedCounter(budget, probe)
     table_h, warm = cache.get(wmap, profile, heuristic, goal)
-    env: Any
-    if algorithm == "sipp":
-        env = SippEnvironment(wmap, profile, table, table_h, agv_id, start, goal, start_time,
-                              start_heading, latest)
-    else:
-        env = PaperEnvironment(wmap, profile, table, table_h, agv_id, start, goal, start_time,
-                               start_heading)
+    request = PlanRequest(wmap, profile, table, table_h, agv_id, start, goal, start_time,
+                          start_heading)
+    env: Any = (SippEnvironment(request, latest) if algorithm == "sipp"
+                else PaperEnvironment(request))
     try:
         path = astar(env, counter)
     except NoPath:

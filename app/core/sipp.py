@@ -19,8 +19,6 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from app.core.graph import WarehouseMap
-from app.core.heuristics import HeuristicTable
 from app.core.intervals import (
     Span,
     intersect,
@@ -30,8 +28,9 @@ from app.core.intervals import (
     subtract_open,
     union,
 )
-from app.core.kinematics import TIME_EPS, VehicleProfile, turn_angle
-from app.core.reservations import ReservationTable, SafeIntervals
+from app.core.kinematics import TIME_EPS, turn_angle
+from app.core.request import PlanRequest, RequestEnvironment
+from app.core.reservations import SafeIntervals
 from app.core.route import Step
 from app.core.search import Successor
 
@@ -61,35 +60,15 @@ class Run:
         return self.allowed[0][0]
 
 
-class SippEnvironment:
-    """The search environment of one request (all state local to it)."""
+class SippEnvironment(RequestEnvironment):
+    """The search environment of one request (all state local to it). The vehicle may
+    stand at its start until `start_latest`."""
 
-    def __init__(
-        self,
-        wmap: WarehouseMap,
-        profile: VehicleProfile,
-        table: ReservationTable,
-        heuristic: HeuristicTable,
-        agv_id: str,
-        start: int,
-        goal: int,
-        start_time: float,
-        start_heading: float | None,
-        start_latest: float,
-    ) -> None:
-        self.map = wmap
-        self.arcs = wmap.arcs
-        self.profile = profile
-        self.table = table
-        self.h = heuristic
-        self.agv = agv_id
-        self.start = start
-        self.goal = goal
-        self.start_time = start_time
-        self.start_heading = start_heading
+    def __init__(self, request: PlanRequest, start_latest: float) -> None:
+        super().__init__(request)
         self.start_latest = start_latest
         self._safe: dict[int, SafeIntervals] = {}
-        self._n = wmap.arc_count
+        self._n = self.map.arc_count
         self._line: set[int] | None = None  # built on first use (no count table)
         # (arc length, from a stop?) -> times to stop at its head and to pass it at speed.
         self._arc_times: dict[tuple[float, bool], tuple[float | None, float | None]] = {}
@@ -100,7 +79,7 @@ class SippEnvironment:
         self._entered: dict[tuple[int, bool], dict[int, list[Span]]] = {}
         # The goal must be reached in its last safe interval: no arrival before it starts,
         # a bound that lifts every f below it (and none if the goal is never free for good).
-        goal_safe = self.safe(goal)
+        goal_safe = self.safe(self.goal)
         self.goal_free = goal_safe.los[-1] if goal_safe.his and goal_safe.his[-1] == INF else INF
 
     # -- SearchEnvironment ----------------------------------------------------------------
