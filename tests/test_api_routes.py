@@ -112,10 +112,13 @@ def test_replanning_from_the_goal(client: TestClient) -> None:
     again = plan(client, agv_id="A", start=8, goal=16, start_time=10.0)
     assert again.status_code == 201, again.text
     body = again.json()
+    assert body["start_heading"] == "E"  # the route says which heading it started with
     assert body["steps"][0]["heading_out"] == "S"
     assert body["arrival_time"] == 10.0 + 1.0 + 1.5
     free = plan(client, agv_id="A", start=16, goal=24, start_time=20.0, start_heading=None)
     assert free.json()["arrival_time"] == 21.5  # no rotation charged
+    assert free.json()["start_heading"] is None
+    assert client.get(f"{ROUTES}/A").json()["start_heading"] is None
     routes = client.get(ROUTES).json()["items"]
     assert [r["agv_id"] for r in routes] == ["A"] and routes[0]["goal"] == 24
 
@@ -148,6 +151,7 @@ def test_graph_headings_in_degrees(client: TestClient) -> None:
                                                "start_time": 0.0, "start_heading": 45.0})
     assert r.status_code == 201, r.text
     steps = r.json()["steps"]
+    assert r.json()["start_heading"] == 45.0
     assert steps[0]["heading_out"] == 45.0 and steps[1]["heading_in"] == 45.0
     assert steps[1]["heading_out"] == 90.0 and steps[1]["tNode"] is True  # a 45° turn
     assert r.json()["stats"]["heuristic_used"] == "exact"

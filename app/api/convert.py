@@ -85,6 +85,7 @@ def route_public(fleet: Fleet, route: Route) -> RoutePublic:
         start=ids[route.start],
         goal=ids[route.goal],
         start_time=route.start_time,
+        start_heading=fmt(route.start_heading),
         arrival_time=route.arrival_time,
         steps=[StepPublic(node=ids[st.node], atime=st.atime, dtime=st.dtime, tNode=st.tnode,
                           heading_in=fmt(st.heading_in),

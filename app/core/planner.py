@@ -93,7 +93,7 @@ def plan_route(
     steps = env.steps(path)
     stats = PlanStats(algorithm, heuristic, table_h.used, counter.expanded, counter.generated,
                       counter.reopened, counter.elapsed_ms(), warm)
-    route = Route(agv_id, steps, start_time, stats)
+    route = Route(agv_id, steps, start_time, stats, start_heading=start_heading)
     nodes, lanes = route_windows(wmap, table, route)
     conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id)
     if conflicts:

@@ -42,6 +42,8 @@ class Route:
     stats: PlanStats
     #: Window ids this route holds in the table, once committed.
     window_ids: list[str] = field(default_factory=list)
+    #: The heading it starts with (degrees), None for "any heading".
+    start_heading: float | None = None
 
     @property
     def arrival_time(self) -> float:

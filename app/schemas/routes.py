@@ -65,7 +65,7 @@ class RoutePublic(BaseModel):
         json_schema_extra={
             "examples": [
                 {"agv_id": "AGV2", "map_id": "paper-8x8", "start": 1, "goal": 8,
-                 "start_time": 0.0, "arrival_time": 7.5,
+                 "start_time": 0.0, "start_heading": "E", "arrival_time": 7.5,
                  "steps": [
                      {"node": 1, "atime": 0.0, "dtime": 0.0, "tNode": True,
                       "heading_in": None, "heading_out": "E"},
@@ -86,6 +86,9 @@ class RoutePublic(BaseModel):
     start: NodeId
     goal: NodeId
     start_time: float
+    start_heading: Heading | None = Field(
+        None, description="The heading it starts with: the request's, or for an AGV that "
+        "held a route the one it arrived with; null: any heading (no rotation at the start).")
     arrival_time: float
     steps: list[StepPublic]
     stats: PlanStatsPublic
