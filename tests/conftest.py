@@ -6,7 +6,6 @@ from __future__ import annotations
 import contextlib
 import os
 import subprocess
-import tempfile
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -16,7 +15,7 @@ import pytest
 import uvicorn
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
-from serving import free_port, wait_healthy
+from serving import ServiceProcess, free_port, wait_healthy
 
 from app.cli import Server
 from app.main import create_app
@@ -73,25 +72,10 @@ def server_env(**env: str) -> dict[str, str]:
 @contextlib.contextmanager
 def subprocess_server(cmd: list[str], port: int, env: dict[str, str],
                       timeout: float = 30.0) -> Iterator[tuple[str, subprocess.Popen[str]]]:
-    """`cmd` as a process (its output to a temporary file, shown if it fails to start)."""
-    with tempfile.TemporaryFile(mode="w+") as log:
-        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                text=True)
-        url = f"http://127.0.0.1:{port}"
+    """`cmd` as a process with exactly `env` (its output shown if it fails to start)."""
+    with ServiceProcess(cmd, port=port, base_env=env) as service:
         try:
-            try:
-                wait_healthy(url, timeout, proc)
-            except RuntimeError:
-                proc.kill()
-                proc.wait(timeout=10)
-                log.seek(0)
-                pytest.fail(f"{' '.join(cmd)} did not come up: {log.read()[-2000:]}")
-            yield url, proc
-        finally:
-            if proc.poll() is None:
-                proc.terminate()
-                try:
-                    proc.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            url = service.wait(timeout)
+        except RuntimeError as exc:
+            pytest.fail(f"{' '.join(cmd)} did not come up: {exc}")
+        yield url, service.proc

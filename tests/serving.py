@@ -44,18 +44,20 @@ def wait_healthy(url: str, timeout: float = 30.0,
 class ServiceProcess:
     """The service in a process of its own, started at once; `wait()` blocks until it
     answers and returns its URL, `stop()` ends it. By default `uvicorn app.main:app` with
-    this environment minus AGV_API_KEYS, plus `env`; its output goes to a temporary file
-    that a failure to start shows."""
+    `base_env` (default: this environment minus AGV_API_KEYS) plus `env`; its output goes
+    to a temporary file that a failure to start shows."""
 
     def __init__(self, cmd: list[str] | None = None, env: dict[str, str] | None = None,
-                 port: int | None = None) -> None:
+                 port: int | None = None, base_env: dict[str, str] | None = None) -> None:
         self.port = port or free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         if cmd is None:
             cmd = [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1",
                    "--port", str(self.port), "--log-level", "warning",
                    "--timeout-graceful-shutdown", "1"]
-        full_env = {k: v for k, v in os.environ.items() if k != "AGV_API_KEYS"} | (env or {})
+        if base_env is None:
+            base_env = {k: v for k, v in os.environ.items() if k != "AGV_API_KEYS"}
+        full_env = base_env | (env or {})
         self._log = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 (closed by stop())
         self.proc = subprocess.Popen(cmd, cwd=ROOT, env=full_env, stdout=self._log,
                                      stderr=subprocess.STDOUT, text=True)
