@@ -12,6 +12,9 @@ import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
 
 from app.core.errors import InvalidMap, InvalidRequest, UnknownNode
 from app.core.kinematics import STRAIGHT_DEGREES, turn_angle
@@ -183,6 +186,11 @@ class WarehouseMap:
         return cls(ids, xs, ys, built, **grid_info)  # type: ignore[arg-type]
 
     # -- lookups ---------------------------------------------------------------------------
+    @cached_property
+    def arc_heads(self) -> np.ndarray:
+        """The head node of every arc, as one index array (for vectorised tables)."""
+        return np.fromiter((a.head for a in self.arcs), dtype=np.int64, count=len(self.arcs))
+
     @property
     def node_count(self) -> int:
         return len(self.node_ids)

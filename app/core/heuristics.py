@@ -186,7 +186,6 @@ class _ExactGraph:
         self.stop_to = np.asarray(stop_to, dtype=np.int64)
         self.stop_weight = np.asarray(stop_weight, dtype=float)
         self.arc_count = n
-        self.heads = _heads(wmap)
         # Every (a, c) with c straight on after a, as two index arrays.
         pairs = [(a, c) for a in range(n) for c in wmap.straight_next[a]]
         self.straight_from = np.asarray([a for a, _ in pairs], dtype=np.int64)
@@ -207,12 +206,8 @@ class _ExactGraph:
         runs = np.floor(np.asarray(dist) + 1e-3)
         stopped = np.full(self.arc_count, np.inf)
         np.minimum.at(stopped, self.stop_from, self.stop_weight + runs[self.stop_to])
-        stopped[self.heads == target] = 0.0
+        stopped[wmap.arc_heads == target] = 0.0
         return np.concatenate([runs, runs, stopped])
-
-
-def _heads(wmap: WarehouseMap) -> np.ndarray:
-    return np.fromiter((a.head for a in wmap.arcs), dtype=np.int64, count=wmap.arc_count)
 
 
 def _floats(values: np.ndarray) -> array[float]:
@@ -234,13 +229,12 @@ def build_table(
 ) -> HeuristicTable:
     if name == "exact":
         graph = exact_graph or _ExactGraph(wmap, profile)
-        heads = graph.heads
         dist = graph.distances(wmap, target)
         n = wmap.arc_count
         departure = dist[:n]
         moving = dist[n : 2 * n]
         stop = dist[2 * n :].copy()
-        stop[heads == target] = 0.0
+        stop[wmap.arc_heads == target] = 0.0
         # Running through head(a) straight on: continue on some c, i.e. moving at tail(c).
         passing = np.full(n, np.inf)
         np.minimum.at(passing, graph.straight_from, moving[graph.straight_to])
@@ -251,8 +245,7 @@ def build_table(
     if name not in HEURISTICS:
         raise ValueError(f"unknown heuristic {name!r}")
     values, used = _coordinate_values(wmap, profile, name, target)
-    heads = _heads(wmap)
-    per_arc = _floats(values[heads]) if wmap.arc_count else array("d")
+    per_arc = _floats(values[wmap.arc_heads]) if wmap.arc_count else array("d")
     return HeuristicTable(name, used, target, per_arc, per_arc, array("d"), _floats(values))
 
 
