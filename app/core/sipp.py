@@ -282,9 +282,8 @@ class SippEnvironment(RequestEnvironment):
         arc = self.arcs[run.arc]
         if self.table.has_lane_windows(arc.lane):
             forbidden = []
-            for w in self.table.lane_windows_from(arc.lane, lo + enter, exclude=self.agv):
-                if w.start > hi + leave:
-                    break
+            for w in self.table.lane_windows_from(arc.lane, lo + enter, self.agv,
+                                                  starting_by=hi + leave):
                 span = lane_forbidden(w.start, w.end, w.direction == arc.direction,
                                       enter, leave)
                 if span is not None:
