@@ -93,7 +93,8 @@ class Fleet:
                     "(DELETE its route or the AGV) first"
                 )
             route = plan_route(self.map, self.profile, self.table, self.cache, self.budget,
-                               agv_id, s, g, t0, heading, algorithm, heuristic)
+                               agv_id, s, g, t0, heading, algorithm, heuristic,
+                               held_from=self._standing_since(agv_id))
             if not dry_run:
                 self._commit(route)
             return route
@@ -128,17 +129,29 @@ class Fleet:
             return idle.heading if isinstance(heading, _Unset) else given
         return given
 
+    def _standing_window(self, agv_id: str) -> NodeWindow | None:
+        """The window of the node the AGV stands at before its next route: its last goal's
+        (parked) or its idle window; None if it holds none."""
+        old = self.routes.get(agv_id)
+        idle = self.idle.get(agv_id)
+        window_id = (old.window_ids[len(old.steps) - 1] if old is not None
+                     else idle.window_id if idle is not None else None)
+        window = None if window_id is None else self.table.get(window_id)
+        return window if isinstance(window, NodeWindow) else None
+
+    def _standing_since(self, agv_id: str) -> float | None:
+        window = self._standing_window(agv_id)
+        return None if window is None else window.start
+
     def _commit(self, route: Route) -> None:
         agv = route.agv_id
-        old = self.routes.get(agv)
-        if old is not None:
-            # The old parking window ends where the new route begins.
-            parking = old.window_ids[len(old.steps) - 1]
-            if self.table.get(parking) is not None:
-                self.table.set_end(parking, route.start_time)
-        idle = self.idle.pop(agv, None)
-        if idle is not None:
-            self.table.remove(idle.window_id)
+        # An AGV standing at a node always holds it: the route's start window begins where
+        # the standing window began (route.held_from), and that window ends there, i.e. it
+        # is replaced whole.
+        standing = self._standing_window(agv)
+        if standing is not None:
+            self.table.remove(standing.id)
+        self.idle.pop(agv, None)
         nodes, lanes = route_windows(self.map, self.table, route)
         for node_window in nodes:
             self.table.add(node_window)

@@ -61,9 +61,11 @@ def plan_route(
     start_heading: float | None,
     algorithm: str = "sipp",
     heuristic: str = "exact",
+    held_from: float | None = None,
 ) -> Route:
     """The earliest conflict-free route (sipp), or the paper's (validated); raises NoRoute,
-    RouteRejected or PlanningBudgetExceeded, never commits."""
+    RouteRejected or PlanningBudgetExceeded, never commits. `held_from`: where the AGV's
+    window at its start already begins (it stands there), None if it holds nothing there."""
     if algorithm not in ALGORITHMS:
         raise InvalidRequest(f"algorithm must be one of {', '.join(ALGORITHMS)}")
     if heuristic not in HEURISTICS:
@@ -93,7 +95,8 @@ def plan_route(
     steps = env.steps(path)
     stats = PlanStats(algorithm, heuristic, table_h.used, counter.expanded, counter.generated,
                       counter.reopened, counter.elapsed_ms(), warm)
-    route = Route(agv_id, steps, start_time, stats, start_heading=start_heading)
+    route = Route(agv_id, steps, start_time, stats, start_heading=start_heading,
+                  held_from=held_from)
     nodes, lanes = route_windows(wmap, table, route)
     conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id)
     if conflicts:

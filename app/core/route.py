@@ -44,6 +44,14 @@ class Route:
     window_ids: list[str] = field(default_factory=list)
     #: The heading it starts with (degrees), None for "any heading".
     start_heading: float | None = None
+    #: Where its start window begins: the AGV stood there before it leaves (§4: where its
+    #: previous window there began: idle `since`, -inf for all along, its last goal's
+    #: window), or `start_time` for an AGV that held nothing there.
+    held_from: float | None = None
+
+    @property
+    def start_window_begin(self) -> float:
+        return self.start_time if self.held_from is None else self.held_from
 
     @property
     def arrival_time(self) -> float:

@@ -19,14 +19,14 @@ __all__ = ["find_conflicts", "route_windows"]
 def route_windows(
     wmap: WarehouseMap, table: ReservationTable, route: Route
 ) -> tuple[list[NodeWindow], list[LaneWindow]]:
-    """Node windows [atime − c, dtime + c] (the start's from the start time itself, the
-    goal's with no end) and lane windows [dtime(u), atime(v)] of a route, with new ids."""
+    """Node windows [atime − c, dtime + c] (the start's from where the AGV's previous window
+    there began, or the start time itself; the goal's with no end) and lane windows [dtime(u), atime(v)] of a route, with new ids."""
     c = table.clearance
     nodes: list[NodeWindow] = []
     lanes: list[LaneWindow] = []
     last = len(route.steps) - 1
     for i, step in enumerate(route.steps):
-        start = route.start_time if i == 0 else step.atime - c
+        start = route.start_window_begin if i == 0 else step.atime - c
         end = math.inf if step.dtime is None else step.dtime + c
         nodes.append(NodeWindow(table.next_id(), "route", route.agv_id, step.node, start, end,
                                 step.atime, step.dtime, step.tnode, i))
