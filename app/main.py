@@ -25,7 +25,7 @@ from app.api.deps import AppState
 from app.api.errors import install_error_handlers
 from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
 from app.api.openapi import TAGS, install_openapi
-from app.api.routes import agvs, events, health, maps, reservations, routes, web
+from app.api.routes import agvs, clock, events, health, maps, reservations, routes, web
 from app.api.routes.health import VERSION
 from app.api.routes.web import STATIC_DIR
 from app.core import HeuristicCache, MapRegistry, PlanningBudget, VehicleProfile, grid_map
@@ -110,7 +110,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _install_offline_docs(app)
     app.state.agv = state
     install_error_handlers(app)
-    for module in (maps, routes, reservations, agvs, events, health, web):
+    for module in (maps, routes, reservations, agvs, clock, events, health, web):
         app.include_router(module.router)
     if STATIC_DIR.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")

@@ -11,7 +11,8 @@ not share the planner's code. Everything works on plain data:
   ``speed``, ``accel``, ``decel``, ``rotation_time``, ``clearance``);
 * a route: ``{"agv_id", "start_time", "steps": [{"node", "atime", "dtime", "tNode",
   "heading_in", "heading_out"}]}`` with headings in degrees counter-clockwise from +x;
-* other holders: ``{"holder", "node", "start", "end"}`` (exact windows, no clearance added).
+* other holders: ``{"holder", "node", "start", "end"}`` (exact windows, no clearance added);
+* presence and held windows for :func:`uncovered_presence`: ``(holder, node, start, end)``.
 
 Simple, quadratic and explicit on purpose.
 """
@@ -336,14 +337,20 @@ def route_windows(
     profile: Profile | Mapping[str, Any], route: Route
 ) -> tuple[list[NodeWindow], list[LaneWindow]]:
     """§4 windows of one route: node ``[atime − c, dtime + c]`` (start from ``start_time``,
-    goal to +inf) and lane ``[dtime(u), atime(v)]`` with direction ``(u, v)``."""
+    goal to +inf) and lane ``[dtime(u), atime(v)]`` with direction ``(u, v)``.
+
+    An optional ``"held_from"`` key (a number, ``-inf`` allowed; ``None`` or absent: the
+    start time) is where the start window begins: the vehicle stood at its start before it
+    leaves, and its previous window there began then (idle since, all along, parked)."""
     c = Profile.coerce(profile).c
     steps = route["steps"]
+    held_from = route.get("held_from")
+    start_begin = float(route["start_time"] if held_from is None else held_from)
     node_windows: list[NodeWindow] = []
     lane_windows: list[LaneWindow] = []
     last = len(steps) - 1
     for i, st in enumerate(steps):
-        start = float(route["start_time"]) if i == 0 else float(st["atime"]) - c
+        start = start_begin if i == 0 else float(st["atime"]) - c
         end = INF if i == last or st["dtime"] is None else float(st["dtime"]) + c
         node_windows.append((st["node"], start, end))
         if i > 0:
@@ -424,4 +431,69 @@ def find_conflicts(
                     out.append(f"head-on conflict on lane {{{u1}, {v1}}}: {desc}")
             elif order_reversed(s1, e1, s2, e2):
                 out.append(f"overtaking conflict on lane {{{u1}, {v1}}}: {desc}")
+    return out
+
+
+# --------------------------------------------------------------------------- presence
+
+
+Span = tuple[Any, NodeId, float, float]
+"""``(holder, node, start, end)``; ``start`` may be -inf, ``end`` +inf."""
+
+
+def _union(spans: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Sorted disjoint union of closed intervals; ones that touch (within EPS) are joined."""
+    merged: list[tuple[float, float]] = []
+    for s, e in sorted(spans):
+        if merged and s <= merged[-1][1] + EPS:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], e))
+        else:
+            merged.append((s, e))
+    return merged
+
+
+def uncovered_presence(presence: Iterable[Span], windows: Iterable[Span]) -> list[str]:
+    """Every stretch of time a vehicle stands at a node without holding it (empty = fine).
+
+    ``presence``: ``(holder, node, start, end)`` intervals during which that vehicle
+    physically stands at that node (``start == end``: it passes at that instant);
+    ``windows``: ``(holder, node, start, end)`` node windows held. Each presence interval
+    must lie in the union of the same holder's own windows at the same node (§4: a vehicle
+    standing at a node always holds it); gaps up to EPS are ignored, -inf/+inf allowed.
+    Messages start with ``"uncovered presence"``.
+    """
+    own: dict[tuple[str, NodeId], list[tuple[float, float]]] = {}
+    for holder, node, start, end in windows:
+        own.setdefault((str(holder), node), []).append((float(start), float(end)))
+    held = {key: _union(spans) for key, spans in own.items()}
+    out: list[str] = []
+    for holder, node, start, end in presence:
+        s, e = float(start), float(end)
+        spans = held.get((str(holder), node), [])
+        where = f"{holder} at node {node} on [{_fmt(s)}, {_fmt(e)}]"
+        if e < s - EPS:
+            out.append(f"uncovered presence: {where}: the interval ends before it starts")
+            continue
+        if not e - s > EPS:  # an instant (or both ends the same infinity)
+            if not any(ws - EPS <= s and e <= we + EPS for ws, we in spans):
+                out.append(f"uncovered presence: {where}: not held by {holder} then")
+            continue
+        gaps: list[tuple[float, float]] = []
+        cursor = s
+        for ws, we in spans:
+            if we <= cursor + EPS:
+                continue  # ends before the part still to cover
+            if ws >= e - EPS:
+                break  # starts after the presence ends
+            if ws > cursor + EPS:
+                gaps.append((cursor, ws))
+            cursor = we
+            if cursor >= e - EPS:
+                break
+        if cursor < e - EPS:
+            gaps.append((cursor, e))
+        for a, b in gaps:
+            out.append(
+                f"uncovered presence: {where}: not held by {holder} on [{_fmt(a)}, {_fmt(b)}]"
+            )
     return out

@@ -82,7 +82,7 @@ def test_progress_by_node(client: TestClient) -> None:
     r = client.post(f"{MAP}/agvs/R/progress", json={"node": 5})
     assert r.status_code == 200, r.text
     body = r.json()
-    assert body["agv_id"] == "R" and body["node"] == 5 and "time" not in body
+    assert body["agv_id"] == "R" and body["node"] == 5 and body["time"] is None
     assert body["released"] >= 4  # nodes 1-4 (and the lanes between them)
     nodes = [w["node"] for w in client.get(f"{MAP}/reservations",
                                            params={"agv_id": "R"}).json()["items"]]
@@ -103,7 +103,7 @@ def test_progress_by_time(client: TestClient) -> None:
     r = client.post(f"{MAP}/agvs/R/progress", json={"time": 3.0})
     assert r.status_code == 200, r.text
     body = r.json()
-    assert body["time"] == 3.0 and "node" not in body and body["released"] >= 3
+    assert body["time"] == 3.0 and body["node"] is None and body["released"] >= 3
     windows = client.get(f"{MAP}/reservations", params={"agv_id": "R"}).json()["items"]
     assert min(w["node"] for w in windows) == 4 and all(
         w["end"] is None or w["end"] > 3.0 for w in windows)
@@ -116,7 +116,7 @@ def test_progress_errors(client: TestClient) -> None:
     client.put(f"{MAP}/agvs/I", json={"node": 30})
     assert_problem(client.post(f"{MAP}/agvs/I/progress", json={"time": 1.0}), 404,
                    "not-found")
-    for bad in ({}, {"node": 5, "time": 1.0}):
+    for bad, says in (({}, "give 'node'"), ({"time": 1.0, "step": 2}, "'step' goes with")):
         body = assert_problem(client.post(f"{MAP}/agvs/I/progress", json=bad), 422,
                               "validation-error")
-        assert "exactly one" in body["detail"]
+        assert says in body["detail"]

@@ -119,6 +119,9 @@ def api(server: tuple[str, Any]) -> Iterator[AgvClient]:
         yield client
 
 
+EXECUTION_EVENTS = {"route.advanced", "route.retimed", "route.blocked", "hold.active", "delay"}
+
+
 def test_events_in_order_with_their_data(server: tuple[str, Any], api: AgvClient) -> None:
     url, _ = server
     m: str = api.map_id  # type: ignore[attr-defined]
@@ -130,8 +133,16 @@ def test_events_in_order_with_their_data(server: tuple[str, Any], api: AgvClient
         idle = api.set_agv_idle(m, "I", 40, heading="N")
         api.remove_agv(m, "I")
         api.release_route(m, "A")
-        got = [sse.event() for _ in range(7)]
-    assert [e["id"] for e in got] == [1, 2, 3, 4, 5, 6, 7]
+        seen = []
+        while len([e for e in seen if e["event"] not in EXECUTION_EVENTS]) < 7:
+            seen.append(sse.event())
+    # The execution events (releases) come in between, in the same id sequence.
+    assert [e["id"] for e in seen] == list(range(1, len(seen) + 1))
+    assert {e["event"] for e in seen} - {"route.committed", "progress", "hold.added",
+                                         "hold.removed", "agv.idle", "agv.removed",
+                                         "route.released"} <= EXECUTION_EVENTS
+    assert any(e["event"] == "route.advanced" for e in seen)
+    got = [e for e in seen if e["event"] not in EXECUTION_EVENTS]
     assert [e["event"] for e in got] == ["route.committed", "progress", "hold.added",
                                          "hold.removed", "agv.idle", "agv.removed",
                                          "route.released"]

@@ -33,7 +33,8 @@ def test_demo_map_is_preloaded(client: TestClient) -> None:
     assert r.status_code == 200
     assert r.json() == {
         "id": "paper-8x8", "kind": "grid", "node_count": 64, "arc_count": 224, "rows": 8,
-        "cols": 8, "spacing": 1.0, "vehicle": PAPER_VEHICLE, "agv_count": 0,
+        "cols": 8, "spacing": 1.0, "vehicle": {**PAPER_VEHICLE, "length": 1.0},
+        "execution": "timetable", "release_horizon": 3, "clock": None, "agv_count": 0,
         "route_count": 0, "nodes": None, "arcs": None, "blocked_nodes": None,
     }
 
@@ -54,7 +55,8 @@ def test_create_grid_from_the_contract_example(client: TestClient) -> None:
     assert body["id"] == "hall-a" and body["kind"] == "grid"
     assert body["node_count"] == 63 and body["arc_count"] == 213
     assert (body["rows"], body["cols"], body["spacing"]) == (8, 8, 1.0)
-    assert body["vehicle"] == PAPER_VEHICLE
+    assert body["vehicle"] == {**PAPER_VEHICLE, "length": 1.0}  # 2·v·clearance
+    assert (body["execution"], body["release_horizon"]) == ("timetable", 3)
     assert client.get("/v1/maps/hall-a").json() == body
     ids = [m["id"] for m in client.get("/v1/maps").json()["items"]]
     assert ids == ["paper-8x8", "hall-a"]
@@ -88,7 +90,7 @@ def test_create_graph_with_defaults(client: TestClient) -> None:
     assert body["id"].startswith("map-") and r.headers["location"] == f"/v1/maps/{body['id']}"
     assert body["kind"] == "graph" and body["node_count"] == 3 and body["arc_count"] == 3
     assert body["rows"] is None and body["cols"] is None
-    assert body["vehicle"] == PAPER_VEHICLE  # the default profile
+    assert body["vehicle"] == {**PAPER_VEHICLE, "length": 1.0}  # the default profile
     geo = client.get(f"/v1/maps/{body['id']}?include=geometry").json()
     arcs = {(a["from"], a["to"]): a for a in geo["arcs"]}
     assert arcs[("A", "B")]["length"] == 5.0 and arcs[("A", "B")]["two_way"]
@@ -112,7 +114,7 @@ def test_instantaneous_vehicle(client: TestClient) -> None:
                "rotation_time": 0.0, "clearance": 0.5}
     r = client.post("/v1/maps", json={"id": "unit", "grid": {"rows": 2, "cols": 2},
                                       "vehicle": vehicle})
-    assert r.status_code == 201 and r.json()["vehicle"] == vehicle
+    assert r.status_code == 201 and r.json()["vehicle"] == {**vehicle, "length": 1.0}
 
 
 def test_duplicate_id_is_a_conflict(client: TestClient) -> None:

@@ -18,6 +18,7 @@ from tests.checker import (
     find_conflicts,
     grid_map,
     route_windows,
+    uncovered_presence,
 )
 from tests.reference_planner import earliest_arrival, reference_plan
 
@@ -149,6 +150,86 @@ def test_route_windows() -> None:
     nw, lw = route_windows(P, straight_east("A", 1, 3, 10.0))
     assert nw == [(1, 10.0, 10.5), (2, 10.75, 11.75), (3, 12.0, INF)]
     assert lw == [(1, 2, 10.0, 11.25), (2, 3, 11.25, 12.5)]
+
+
+def test_route_windows_from_held_from() -> None:
+    r = straight_east("A", 1, 3, 10.0)
+    assert route_windows(P, r | {"held_from": 4.0})[0][0] == (1, 4.0, 10.5)
+    assert route_windows(P, r | {"held_from": -INF})[0][0] == (1, -INF, 10.5)
+    assert route_windows(P, r | {"held_from": None}) == route_windows(P, r)
+    # Only the start window changes.
+    assert route_windows(P, r | {"held_from": 4.0})[0][1:] == route_windows(P, r)[0][1:]
+    assert route_windows(P, r | {"held_from": 4.0})[1] == route_windows(P, r)[1]
+    # The checker sees a holder in [held_from, start_time) at the start.
+    meanwhile = [{"holder": "X", "node": 1, "start": 5.0, "end": 6.0}]
+    assert find_conflicts(GRID8, P, [r], meanwhile) == []
+    assert kinds(find_conflicts(GRID8, P, [r | {"held_from": 4.0}], meanwhile)) == {"node"}
+
+
+# --------------------------------------------------------------------------- presence
+
+
+def test_presence_inside_own_windows_is_covered() -> None:
+    windows = [("A", 1, 0.0, 10.5), ("A", 2, 10.75, 11.75), ("A", 3, 12.0, INF)]
+    presence = [("A", 1, 0.0, 10.0), ("A", 2, 11.25, 11.25), ("A", 3, 12.5, INF)]
+    assert uncovered_presence(presence, windows) == []
+    assert uncovered_presence([], windows) == []
+    # Exactly at the windows' bounds, and within the tolerance.
+    assert uncovered_presence([("A", 1, 0.0, 10.5), ("A", 3, 12.0 - 1e-7, INF)], windows) == []
+
+
+def test_presence_across_touching_windows_of_one_holder() -> None:
+    windows = [("A", 5, -INF, 3.0), ("A", 5, 3.0, 7.0), ("A", 5, 7.0 + 1e-7, INF)]
+    assert uncovered_presence([("A", 5, -INF, INF)], windows) == []
+    assert uncovered_presence([("A", 5, 2.0, 8.0)], windows) == []
+    # Overlapping windows of one holder count as their union too.
+    assert uncovered_presence([("A", 5, 0.0, 9.0)], [("A", 5, 0.0, 6.0), ("A", 5, 4.0, 9.0)]
+                              ) == []
+
+
+def test_gap_between_windows_is_reported() -> None:
+    # Issue 9: idle at 37 since 0, its route's start window began only at 30.
+    windows = [("X", 37, 30.0, 30.5)]
+    found = uncovered_presence([("X", 37, 0.0, 30.0)], windows)
+    assert len(found) == 1 and found[0].startswith("uncovered presence"), found
+    assert "[0, 30]" in found[0] and "X at node 37" in found[0], found
+    # A gap in the middle, and the parts before and after.
+    found = uncovered_presence([("A", 2, 0.0, 10.0)], [("A", 2, 1.0, 4.0), ("A", 2, 6.0, 9.0)])
+    assert [f.rsplit(" on ", 1)[1] for f in found] == [
+        "[0, 1]", "[4, 6]", "[9, 10]"], found
+
+
+def test_infinite_presence_needs_infinite_windows() -> None:
+    assert uncovered_presence([("A", 1, -INF, INF)], [("A", 1, 0.0, INF)]) == [
+        "uncovered presence: A at node 1 on [-inf, inf]: not held by A on [-inf, 0]"]
+    assert uncovered_presence([("A", 1, 5.0, INF)], [("A", 1, 0.0, 100.0)]) == [
+        "uncovered presence: A at node 1 on [5, inf]: not held by A on [100, inf]"]
+    assert uncovered_presence([("A", 1, 5.0, INF)], [("A", 1, -INF, INF)]) == []
+
+
+def test_only_the_holders_own_windows_at_that_node_count() -> None:
+    presence = [("A", 1, 0.0, 5.0)]
+    assert len(uncovered_presence(presence, [("B", 1, 0.0, 5.0)])) == 1
+    assert len(uncovered_presence(presence, [("A", 2, 0.0, 5.0)])) == 1
+    assert len(uncovered_presence(presence, [])) == 1
+
+
+def test_instant_presence() -> None:
+    windows = [("A", 2, 10.75, 11.75)]
+    assert uncovered_presence([("A", 2, 11.25, 11.25)], windows) == []
+    assert uncovered_presence([("A", 2, 11.75, 11.75)], windows) == []
+    found = uncovered_presence([("A", 2, 12.0, 12.0)], windows)
+    assert found == ["uncovered presence: A at node 2 on [12, 12]: not held by A then"]
+    # A gap shorter than the tolerance is no gap.
+    assert uncovered_presence([("A", 2, 0.0, 2.0)],
+                              [("A", 2, 0.0, 1.0), ("A", 2, 1.0 + 5e-7, 2.0)]) == []
+    assert len(uncovered_presence([("A", 2, 0.0, 2.0)],
+                                  [("A", 2, 0.0, 1.0), ("A", 2, 1.0 + 1e-5, 2.0)])) == 1
+
+
+def test_reversed_presence_is_reported() -> None:
+    found = uncovered_presence([("A", 1, 5.0, 4.0)], [("A", 1, -INF, INF)])
+    assert len(found) == 1 and "ends before it starts" in found[0], found
 
 
 def test_node_conflict_is_detected() -> None:

@@ -42,6 +42,7 @@ def test_the_tour(client: TestClient) -> None:
     assert "held with no end by 'AGV1'" in agv3.json()["detail"]
 
     progress = client.post(f"{M}/agvs/AGV1/progress", json={"node": 13}).json()
-    assert progress == {"agv_id": "AGV1", "node": 13, "released": 8}
+    assert {k: progress[k] for k in ("agv_id", "node", "released")} == {
+        "agv_id": "AGV1", "node": 13, "released": 8}
     assert client.delete(f"{M}/routes/AGV1").status_code == 204
     assert client.get(f"{M}/reservations?agv_id=AGV1").json() == {"items": []}

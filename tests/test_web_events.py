@@ -126,6 +126,10 @@ class EventStream:
         self.close()
 
 
+#: Second-wave events that come between the v1 ones (releases as routes are committed).
+EXECUTION = {"route.advanced", "route.retimed", "route.blocked", "hold.active", "delay"}
+
+
 def ids(events: list[dict[str, Any]]) -> list[int]:
     return [int(e["id"]) for e in events]
 
@@ -155,14 +159,16 @@ def test_events_arrive_in_order_with_increasing_ids(base_url: str, api: httpx.Cl
         assert api.delete(f"{m}/routes/A1").status_code == 204
         assert api.delete(f"{m}/agvs/B7").status_code in (200, 204)
 
-        events = stream.take(7)
+        everything = stream.take(7)
+        while len(events := [e for e in everything if e["type"] not in EXECUTION]) < 7:
+            everything.append(stream.next(5.0))
+    assert all(b > a for a, b in itertools.pairwise(ids(everything)))
     assert [e["type"] for e in events] == [
         "route.committed", "hold.added", "progress", "hold.removed", "agv.idle",
         "route.released", "agv.removed",
     ]
-    got = ids(events)
-    assert all(b > a for a, b in itertools.pairwise(got)), got
-    assert got == list(range(got[0], got[0] + 7)), f"ids are not consecutive: {got}"
+    got = ids(everything)
+    assert got == list(range(got[0], got[0] + len(got))), f"ids are not consecutive: {got}"
 
     committed, hold, progress = (e["json"] for e in events[:3])
     assert committed["agv_id"] == "A1" and committed["steps"][0]["node"] == 1

@@ -6,10 +6,12 @@ import math
 from typing import Any
 
 from app.core import Fleet, IdleAgv, Route, VehicleProfile
+from app.core.dispatch import Wait
 from app.core.reservations import NodeWindow
 from app.schemas import (
     AgvPublic,
     ArcPublic,
+    BlockedPublic,
     MapPublic,
     NodePublic,
     PlanStatsPublic,
@@ -17,6 +19,7 @@ from app.schemas import (
     RoutePublic,
     StepPublic,
     VehiclePublic,
+    WaitPublic,
 )
 
 __all__ = [
@@ -26,6 +29,7 @@ __all__ = [
     "route_public",
     "routed_agv_public",
     "vehicle_public",
+    "wait_public",
 ]
 
 
@@ -33,10 +37,12 @@ def _time(t: float) -> float | None:
     return None if math.isinf(t) else t
 
 
-def vehicle_public(profile: VehicleProfile) -> VehiclePublic:
+def vehicle_public(profile: VehicleProfile, length: float | None = None) -> VehiclePublic:
     return VehiclePublic(speed=profile.speed, acceleration=profile.acceleration,
                          deceleration=profile.deceleration,
-                         rotation_time=profile.rotation_time, clearance=profile.clearance)
+                         rotation_time=profile.rotation_time, clearance=profile.clearance,
+                         length=2 * profile.speed * profile.clearance if length is None
+                         else length)
 
 
 def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
@@ -49,7 +55,10 @@ def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
         "rows": wmap.rows,
         "cols": wmap.cols,
         "spacing": wmap.spacing,
-        "vehicle": vehicle_public(fleet.profile),
+        "vehicle": vehicle_public(fleet.profile, fleet.execution.length),
+        "execution": fleet.execution.mode,
+        "release_horizon": fleet.execution.release_horizon,
+        "clock": _time(fleet.map_time),
         # No lock (a search may hold it for seconds): len() is atomic, and an AGV is
         # either routed or idle, never both.
         "agv_count": len(fleet.routes) + len(fleet.idle),
@@ -97,7 +106,18 @@ def route_public(fleet: Fleet, route: Route) -> RoutePublic:
                               generated=s.generated, reopened=s.reopened,
                               planning_ms=round(s.planning_ms, 3),
                               heuristic_warm=s.heuristic_warm),
+        released_until=route.released_until,
+        waiting_for=[wait_public(fleet, w) for w in route.waiting_for],
+        blocked=None if route.blocked is None else BlockedPublic(
+            step=route.blocked,
+            by=wait_public(fleet, route.blocked_by[0]) if route.blocked_by else None),
+        reported=route.reported,
+        cancelled=route.cancelled,
     )
+
+
+def wait_public(fleet: Fleet, wait: Wait) -> WaitPublic:
+    return WaitPublic.model_validate(wait.public(fleet.map))
 
 
 def reservation_public(fleet: Fleet, window: NodeWindow) -> ReservationPublic:

@@ -21,6 +21,8 @@ TAGS = [
     {"name": "reservations", "description": "The time windows held at nodes (by routes, "
      "idle AGVs and direct holds), and direct holds."},
     {"name": "agvs", "description": "AGVs standing idle, progress along routes, removal."},
+    {"name": "execution", "description": "The map's clock (reports and heartbeats): release "
+     "and re-timing when the fleet runs off its timetable (planning-model §7)."},
     {"name": "events", "description": "A live Server-Sent Events stream of every change."},
     {"name": "operations", "description": "Health, readiness, problem types."},
     {"name": "web", "description": "The web view."},

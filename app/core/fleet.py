@@ -11,17 +11,19 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from app.core.budget import PlanningBudget
+from app.core.dispatch import Dispatcher
 from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound
 from app.core.events import EventLog
+from app.core.execution import ExecutionModel
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile, format_span
 from app.core.planner import plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
-from app.core.route import Route
+from app.core.route import Route, Step
 from app.core.validation import route_windows
 
-__all__ = ["UNSET", "Fleet", "IdleAgv"]
+__all__ = ["UNSET", "Fleet", "IdleAgv", "Report"]
 
 
 class _Unset:
@@ -42,6 +44,19 @@ class IdleAgv:
     window_id: str
 
 
+@dataclass(slots=True)
+class Report:
+    """What a progress or delay report did."""
+
+    agv_id: str
+    node: int | None
+    time: float | None
+    late: float
+    released: int
+    retimed: list[str]
+    route: Route
+
+
 class Fleet:
     """All the AGVs of one map. Methods take node ids as the client gives them."""
 
@@ -55,6 +70,7 @@ class Fleet:
         max_agvs: int = 10_000,
         clock: Callable[[], float] = time.time,
         events_kept: int = 1000,
+        execution: ExecutionModel | None = None,
     ) -> None:
         self.map_id = map_id
         self.map = wmap
@@ -63,12 +79,20 @@ class Fleet:
         self.budget = budget or PlanningBudget()
         self.max_agvs = max_agvs
         self.clock = clock
-        self.table = ReservationTable(profile.clearance)
+        self.execution = execution or ExecutionModel.build("timetable", profile)
+        self.table = ReservationTable(self.execution.planning_clearance(wmap))
         self.routes: dict[str, Route] = {}
         self.idle: dict[str, IdleAgv] = {}
-        self._progress: dict[str, int] = {}  # first step of the route still held
+        #: The map's clock: the latest time a report or heartbeat carried (never goes back).
+        self.map_time = -math.inf
         self.events = EventLog(events_kept)
         self.lock = threading.RLock()
+        self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
+                                   self.events, lambda: self.map_time)
+
+    @property
+    def confirmed(self) -> bool:
+        return self.execution.confirmed
 
     # -- routes ----------------------------------------------------------------------------
     def plan(
@@ -81,20 +105,26 @@ class Fleet:
         algorithm: str = "sipp",
         heuristic: str = "exact",
         dry_run: bool = False,
+        replan: bool = False,
     ) -> Route:
-        """Plan (and unless `dry_run`, commit) a route; nothing is committed on error."""
+        """Plan (and unless `dry_run`, commit) a route; nothing is committed on error.
+        `replan`: the AGV's route in progress goes on from its last released step."""
         s, g = self.map.index(start), self.map.index(goal)
         with self.lock:
+            if replan:
+                return self._replan(agv_id, s, g, start_heading, algorithm, heuristic,
+                                    dry_run)
             t0 = self.clock() if start_time is None else float(start_time)
             heading = self._bound_start(agv_id, s, t0, start_heading)
             if self._is_new(agv_id) and len(self.routes) + len(self.idle) >= self.max_agvs:
                 raise LimitReached(
                     f"this map already has {self.max_agvs} AGVs, the limit: remove one "
-                    "(DELETE its route or the AGV) first"
+                    "(its route or the AGV) first"
                 )
             route = plan_route(self.map, self.profile, self.table, self.cache, self.budget,
                                agv_id, s, g, t0, heading, algorithm, heuristic,
-                               held_from=self._standing_since(agv_id))
+                               held_from=self._standing_since(agv_id),
+                               execution=self.execution)
             if not dry_run:
                 self._commit(route)
             return route
@@ -115,7 +145,13 @@ class Fleet:
                 raise AgvBound(
                     f"AGV {agv_id!r} is bound to node {self.map.node_ids[goal.node]!r} from "
                     f"{goal.atime:.6g} s (the goal of its route): its next route must start "
-                    "there, no earlier; or DELETE its route first"
+                    "there, no earlier; or its route must be cancelled first"
+                )
+            if self.confirmed and 0 < old.reported < len(old.steps) - 1:
+                raise AgvBound(
+                    f"AGV {agv_id!r} is on its way (its last report was step "
+                    f"{old.reported} of {len(old.steps) - 1}): on a confirmed map its next "
+                    "route comes after its goal is reported, or re-plans this one (replan)"
                 )
             return goal.heading_in if isinstance(heading, _Unset) else given
         if idle is not None:
@@ -124,7 +160,7 @@ class Fleet:
                 raise AgvBound(
                     f"AGV {agv_id!r} stands idle at node {self.map.node_ids[idle.node]!r}"
                     + ("" if idle.since is None else f" since {idle.since:.6g} s")
-                    + ": its route must start there; or DELETE the AGV first"
+                    + ": its route must start there; or the AGV must be removed first"
                 )
             return idle.heading if isinstance(heading, _Unset) else given
         return given
@@ -152,80 +188,325 @@ class Fleet:
         if standing is not None:
             self.table.remove(standing.id)
         self.idle.pop(agv, None)
-        nodes, lanes = route_windows(self.map, self.table, route)
+        nodes, lanes = route_windows(self.map, self.execution, route, self.table.next_id)
         for node_window in nodes:
             self.table.add(node_window)
         for lane_window in lanes:
             self.table.add(lane_window)
         route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
         self.routes[agv] = route
-        self._progress[agv] = 0
         self.events.append("route.committed", route)
+        self.dispatch.release_all()
+
+    def _replan(self, agv_id: str, start: int, goal: int,
+                start_heading: str | float | _Unset | None, algorithm: str, heuristic: str,
+                dry_run: bool) -> Route:
+        """The route in progress keeps its released steps; the rest is planned anew from
+        the last released one, where the AGV now stops."""
+        old = self.routes.get(agv_id)
+        if old is None:
+            raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r} to re-plan")
+        k = old.released_until
+        at = old.steps[k]
+        if start != at.node:
+            raise AgvBound(
+                f"AGV {agv_id!r} is released up to step {k} (node "
+                f"{self.map.node_ids[at.node]!r}): a re-plan starts there"
+            )
+        kept = old.steps[: k + 1]
+        stopped = self._stop_at_end(kept, old)
+        t0 = stopped[-1].atime
+        heading = (at.heading_in if k > 0 else old.start_heading) if isinstance(
+            start_heading, _Unset) else self.map.parse_heading(start_heading)
+        window = self.dispatch.node_window(old, k)
+        held = window.start if window is not None else t0
+        tail = plan_route(self.map, self.profile, self.table, self.cache, self.budget,
+                          agv_id, start, goal, t0, heading, algorithm, heuristic,
+                          held_from=held, execution=self.execution)
+        first = tail.steps[0]
+        join = stopped[-1]
+        joined = Step(join.node, join.atime, first.dtime, True, join.heading_in,
+                      first.heading_out, join.arc_in)
+        steps = [*stopped[:-1], joined, *tail.steps[1:]]
+        route = Route(agv_id, steps, old.start_time, tail.stats, start_heading=old.start_heading,
+                      held_from=old.held_from, reported=old.reported,
+                      released_until=old.released_until, delay=old.delay,
+                      order_updates=list(old.order_updates))
+        route.stats.planning_ms = tail.stats.planning_ms
+        if dry_run:
+            return route
+        for window_id in old.window_ids:
+            if self.table.get(window_id) is not None:
+                self.table.remove(window_id)
+        nodes, lanes = route_windows(self.map, self.execution, route, self.table.next_id)
+        for i, node_window in enumerate(nodes):
+            if i >= old.reported:
+                self.table.add(node_window)
+        for lane_window in lanes:
+            if lane_window.step >= old.reported:
+                self.table.add(lane_window)
+        route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
+        self.routes[agv_id] = route
+        self.events.append("route.committed", route)
+        retimed = self.dispatch.propagate([agv_id])
+        self._announce(retimed, skip=agv_id)
+        self.dispatch.release_all()
+        return route
+
+    def _stop_at_end(self, steps: list[Step], route: Route) -> list[Step]:
+        """The steps with the last one made a stop (a cut or re-planned route ends there)."""
+        from app.core.execution import StepBounds, retime_steps
+
+        last = steps[-1]
+        cut = [*steps[:-1], Step(last.node, last.atime, None, True, last.heading_in, None,
+                                 last.arc_in)]
+        if len(cut) == 1:
+            return cut
+        r = min(route.reported, len(cut) - 1)
+        result = retime_steps(self.execution, self.map, cut, route.start_heading,
+                              route.start_window_begin, r, cut[r].atime,
+                              StepBounds({}, {}, {}))
+        return result.steps
 
     def release_route(self, agv_id: str) -> Route:
-        """Cancel the AGV's route: every window it holds is released."""
-        with self.lock:
-            route = self.routes.pop(agv_id, None)
-            if route is None:
-                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
-            self._progress.pop(agv_id, None)
-            self._release_all(agv_id)
-            self.events.append("route.released", route)
-            return route
-
-    def progress(self, agv_id: str, node: NodeId | None = None,
-                 at_time: float | None = None) -> int:
-        """The AGV reached `node` (or `at_time`) on its route: release what lies behind."""
-        if (node is None) == (at_time is None):
-            raise InvalidRequest("give exactly one of 'node' and 'time'")
+        """Cancel the AGV's route. Timetable maps: every window it holds is released.
+        Confirmed maps: the route is cut at its stop point (its breakdown node, else its
+        last released step) and everything beyond is freed; the AGV drives there and then
+        stands idle there."""
         with self.lock:
             route = self.routes.get(agv_id)
             if route is None:
                 raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
-            done = self._progress.get(agv_id, 0)
+            if self.confirmed and route.reported < len(route.steps) - 1:
+                return self._cut(route)
+            self.routes.pop(agv_id)
+            self._release_all(agv_id)
+            self.events.append("route.released", route)
+            self.dispatch.release_all()
+            return route
+
+    def _cut(self, route: Route) -> Route:
+        k = route.delay[0] if route.delay is not None and route.delay[1] == math.inf \
+            else route.released_until
+        k = max(k, route.reported)
+        n = len(route.steps)
+        for window_id in route.window_ids[k + 1: n] + [
+                i for i in route.window_ids[n:]
+                if isinstance(w := self.table.get(i), LaneWindow) and w.step >= k]:
+            if self.table.get(window_id) is not None:
+                self.table.remove(window_id)
+        route.steps = self._stop_at_end(route.steps[: k + 1], route)
+        route.window_ids = route.window_ids[: k + 1] + [
+            i for i in route.window_ids[n:] if self.table.get(i) is not None]
+        route.cancelled = True
+        route.blocked = route.blocked_from = None
+        route.blocked_by = ()
+        route.released_until = min(route.released_until, k)
+        self.dispatch.rewrite_windows(route)
+        self.events.append("route.released", route)
+        if route.reported >= k:
+            self._park_idle(route)
+        self.dispatch.release_all()
+        return route
+
+    def _park_idle(self, route: Route) -> None:
+        """A cancelled route driven to its end: its AGV now stands idle there."""
+        agv = route.agv_id
+        window = self.dispatch.node_window(route, len(route.steps) - 1)
+        since = route.steps[-1].atime if window is None else window.start
+        self.routes.pop(agv, None)
+        self._release_all(agv)
+        node = route.steps[-1].node
+        idle_window = NodeWindow(self.table.next_id(), "idle", agv, node, since, math.inf)
+        self.table.add(idle_window)
+        idle = IdleAgv(agv, node, route.steps[-1].heading_in,
+                       None if since == -math.inf else since, idle_window.id)
+        self.idle[agv] = idle
+        self.events.append("agv.idle", idle)
+
+    # -- reports ---------------------------------------------------------------------------
+    def progress(self, agv_id: str, node: NodeId | None = None,
+                 at_time: float | None = None) -> int:
+        """v1: the AGV reached `node` (or `at_time`): the number of windows freed."""
+        return self.report(agv_id, node, at_time if node is None else None,
+                           time_only=node is None).released
+
+    def report(self, agv_id: str, node: NodeId | None = None, time: float | None = None,
+               step: int | None = None, time_only: bool = False) -> Report:
+        """The AGV reached `node` (step `step` of its route) at `time`: the windows it has
+        left are freed, its timetable (and the ones behind it) re-timed if it is late or
+        early, and the releases extended. `time_only` (no node): the clock moves; on
+        timetable maps the windows that ended by then are freed (v1)."""
+        with self.lock:
+            route = self.routes.get(agv_id)
+            if route is None:
+                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            if node is None:
+                if time is None:
+                    raise InvalidRequest("give 'node' (with 'time') or 'time'")
+                return self._time_report(route, float(time))
+            if self.confirmed and time is None:
+                raise InvalidRequest("on a confirmed map a progress report needs its 'time'")
+            k = self._reported_step(route, self.map.index(node), step, node)
+            if k == route.reported:
+                return Report(agv_id, route.steps[k].node, time, 0.0, 0, [], route)
+            if self.confirmed and k > route.released_until:
+                raise Conflict(
+                    f"AGV {agv_id!r} reports step {k} (node {node!r}) but is released only "
+                    f"up to step {route.released_until}: it must not be there"
+                )
+            planned = route.steps[k].atime
+            late = 0.0 if time is None else max(0.0, float(time) - planned)
+            if time is not None:
+                self._advance_clock(float(time))
+            if route.delay is not None and k > route.delay[0]:
+                route.delay = None  # it left the node it was delayed at
+            route.reported = k
+            retimed: list[str] = []
+            if time is not None and abs(float(time) - planned) > TIME_EPS:
+                first = {agv_id: (float(time), None)}
+                retimed = self.dispatch.propagate([agv_id], first)
+            released = self._free_passed(route)
+            self.events.append("progress", {"agv_id": agv_id, "node": node,
+                                            "time": time, "step": k,
+                                            "released": released})
+            self._announce(retimed)
+            if route.cancelled and k == len(route.steps) - 1:
+                self._park_idle(route)
+            self.dispatch.release_all()
+            return Report(agv_id, route.steps[k].node, time, late, released, retimed, route)
+
+    def _reported_step(self, route: Route, index: int, step: int | None,
+                       node: NodeId) -> int:
+        steps = route.steps
+        if step is not None:
+            if not 0 <= step < len(steps) or steps[step].node != index:
+                raise InvalidRequest(
+                    f"step {step} of AGV {route.agv_id!r}'s route is not node {node!r}"
+                )
+            if step < route.reported:
+                raise InvalidRequest(
+                    f"step {step} lies behind the last reported one ({route.reported})"
+                )
+            return step
+        if steps[route.reported].node == index:
+            return route.reported  # the last reported node again: a repeat
+        ahead = [i for i in range(route.reported + 1, len(steps)) if steps[i].node == index]
+        if not ahead:
+            raise InvalidRequest(
+                f"node {node!r} is not on the rest of AGV {route.agv_id!r}'s route"
+            )
+        if len(ahead) > 1:
+            raise InvalidRequest(
+                f"AGV {route.agv_id!r}'s route visits node {node!r} again later (steps "
+                f"{', '.join(map(str, ahead))}): say which with 'step'"
+            )
+        return ahead[0]
+
+    def _time_report(self, route: Route, at_time: float) -> Report:
+        self._advance_clock(at_time)
+        released = 0
+        if not self.confirmed:
+            ends = [w for w in self.table.holder_windows(route.agv_id)
+                    if _of_a_route(w) and w.end <= at_time + TIME_EPS]
+            for w in ends:
+                self.table.remove(w.id)
+            released = len(ends)
+            reached = next((i for i, s in enumerate(route.steps)
+                            if s.dtime is None or s.dtime + self.profile.clearance
+                            > at_time + TIME_EPS), len(route.steps) - 1)
+            route.reported = max(route.reported, reached)
+        self.events.append("progress", {"agv_id": route.agv_id, "time": at_time,
+                                        "released": released})
+        self.dispatch.release_all()
+        return Report(route.agv_id, None, at_time, 0.0, released, [], route)
+
+    def _free_passed(self, route: Route) -> int:
+        """Free the route's windows its last report proves passed, and any windows of the
+        AGV's earlier routes still held."""
+        k = route.reported
+        current = set(route.window_ids)
+        count = 0
+        for w in self.table.holder_windows(route.agv_id):
+            if not _of_a_route(w):
+                continue  # a hold under the AGV's id stays until it is removed
+            if w.id not in current:
+                gone = True
+            elif isinstance(w, LaneWindow):
+                gone = w.step < k
+            else:
+                assert w.step is not None
+                m = self.execution.pass_step(self.map, route.steps, w.step)
+                gone = m is not None and m <= k
+            if gone:
+                self.table.remove(w.id)
+                count += 1
+        return count
+
+    def delay(self, agv_id: str, node: NodeId | None, until: float | None) -> Report:
+        """The AGV stands at `node` (its last reported one by default, or a later released
+        step it stopped at) and cannot leave before `until` (None: broken down, it holds
+        the node with no end). Its timetable and every one behind it are re-timed."""
+        with self.lock:
+            route = self.routes.get(agv_id)
+            if route is None:
+                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            k = route.reported
             if node is not None:
                 index = self.map.index(node)
-                reached = next((i for i in range(done, len(route.steps))
-                                if route.steps[i].node == index), None)
-                if reached is None:
+                ahead = [i for i in range(route.reported, route.released_until + 1)
+                         if route.steps[i].node == index]
+                if not ahead:
                     raise InvalidRequest(
-                        f"node {node!r} is not on the rest of AGV {agv_id!r}'s route"
+                        f"node {node!r} is not the last reported or a released step of "
+                        f"AGV {agv_id!r}'s route"
                     )
-                released = self._release_before(agv_id, route, reached)
-                self._progress[agv_id] = reached
-                payload: dict[str, object] = {"agv_id": agv_id, "node": node}
-            else:
-                assert at_time is not None
-                ends = [w for w in self.table.holder_windows(agv_id)
-                        if _of_a_route(w) and w.end <= at_time + TIME_EPS]
-                for w in ends:
-                    self.table.remove(w.id)
-                released = len(ends)
-                reached = next((i for i, s in enumerate(route.steps)
-                                if s.dtime is None or s.dtime + self.profile.clearance
-                                > at_time + TIME_EPS), len(route.steps) - 1)
-                self._progress[agv_id] = max(done, reached)
-                payload = {"agv_id": agv_id, "time": at_time}
-            payload["released"] = released
-            self.events.append("progress", payload)
-            return released
+                k = ahead[0]
+            if k == len(route.steps) - 1 and until is not None:
+                raise InvalidRequest("the AGV is at its goal: there is nothing to delay")
+            stop = math.inf if until is None else float(until)
+            now = self.map_time
+            late = 0.0
+            first: dict[str, tuple[float | None, dict[int, float] | None]] = {}
+            if k > route.reported:  # it stopped at a released step it had not reported
+                arrival = max(route.steps[k].atime, now)
+                route.reported = k
+                first[agv_id] = (arrival, None)
+            dtime = route.steps[k].dtime
+            if dtime is not None and math.isfinite(stop):
+                late = max(0.0, stop - dtime)
+            route.delay = (k, stop)
+            retimed = self.dispatch.propagate([agv_id], first)
+            released = self._free_passed(route)
+            self.events.append("delay", {"agv_id": agv_id, "node": self.map.node_ids[
+                route.steps[k].node], "until": until})
+            self._announce(retimed)
+            self.dispatch.release_all()
+            return Report(agv_id, route.steps[k].node, None if now == -math.inf else now,
+                          late, released, retimed, route)
+
+    def advance_clock(self, at_time: float) -> float:
+        """A heartbeat: the map's clock moves to `at_time` (never back)."""
+        with self.lock:
+            self._advance_clock(float(at_time))
+            self.dispatch.release_all()
+            return self.map_time
+
+    def _advance_clock(self, at_time: float) -> None:
+        if not math.isfinite(at_time):
+            raise InvalidRequest("a time must be a finite number of seconds")
+        self.map_time = max(self.map_time, at_time)
+
+    def _announce(self, retimed: list[str], skip: str | None = None) -> None:
+        for agv in retimed:
+            if agv != skip and agv in self.routes:
+                self.events.append("route.retimed", self.routes[agv])
 
     def _release_all(self, agv_id: str) -> None:
         """Release everything held under the AGV's id; holds placed under it say so."""
         for w in self.table.release_holder(agv_id):
             if isinstance(w, NodeWindow) and w.kind == "hold":
                 self.events.append("hold.removed", w)
-
-    def _release_before(self, agv_id: str, route: Route, step: int) -> int:
-        current = set(route.window_ids)
-        count = 0
-        for w in self.table.holder_windows(agv_id):
-            if not _of_a_route(w):
-                continue  # a hold under the AGV's id stays until it is removed
-            if w.id not in current or (w.step is not None and w.step < step):
-                self.table.remove(w.id)
-                count += 1
-        return count
 
     # -- idle AGVs and holds ------------------------------------------------------------------
     def set_idle(self, agv_id: str, node: NodeId, heading: str | float | None = None,
@@ -237,33 +518,47 @@ class Fleet:
         start = -math.inf if since is None else float(since)
         with self.lock:
             blockers = self.table.node_blockers(index, start, math.inf, exclude=agv_id)
+            if self.confirmed:
+                # A fact: routes ordered after it there are blocked, unless one may already
+                # be on its way there.
+                blockers = [b for b in blockers if b.kind != "route" or b.released]
             if blockers:
                 b = blockers[0]
                 raise Conflict(
                     f"node {node!r} is held by {b.holder!r} ({b.kind} window "
-                    f"{format_span(b.start, b.end)}): the AGV cannot stand there then"
+                    f"{format_span(b.start, b.end)}"
+                    + (", released and not yet passed" if b.released else "")
+                    + "): the AGV cannot stand there then"
                 )
             if self._is_new(agv_id) and len(self.routes) + len(self.idle) >= self.max_agvs:
                 raise LimitReached(f"this map already has {self.max_agvs} AGVs, the limit")
-            if agv_id in self.routes:
-                self.release_route(agv_id)
+            route = self.routes.pop(agv_id, None)
             self._release_all(agv_id)
+            if route is not None:
+                self.events.append("route.released", route)
             window = NodeWindow(self.table.next_id(), "idle", agv_id, index, start, math.inf)
             self.table.add(window)
             idle = IdleAgv(agv_id, index, parsed, since, window.id)
             self.idle[agv_id] = idle
             self.events.append("agv.idle", idle)
+            self._retime_after(window)
             return idle
+
+    def _retime_after(self, window: NodeWindow) -> None:
+        """Re-time what is ordered after a new window at its node, then release."""
+        seeds = sorted({w.holder for w in self.dispatch.after(window) if w.kind == "route"})
+        self._announce(self.dispatch.propagate(seeds))
+        self.dispatch.release_all()
 
     def remove_agv(self, agv_id: str) -> None:
         with self.lock:
             if agv_id not in self.routes and agv_id not in self.idle:
                 raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
             self.routes.pop(agv_id, None)
-            self._progress.pop(agv_id, None)
             self.idle.pop(agv_id, None)
             self._release_all(agv_id)
             self.events.append("agv.removed", {"agv_id": agv_id})
+            self.dispatch.release_all()
 
     def add_hold(self, holder: str, node: NodeId, start: float, end: float | None
                  ) -> NodeWindow:
@@ -279,10 +574,13 @@ class Fleet:
                 raise Conflict(
                     f"node {node!r} is held by {b.holder!r} ({b.kind} window "
                     f"{format_span(b.start, b.end)}), which overlaps the hold"
+                    + ("; that step is released and not yet passed: nothing new may come "
+                       "before it" if b.released else "")
                 )
             window = NodeWindow(self.table.next_id(), "hold", holder, index, start, stop)
             self.table.add(window)
             self.events.append("hold.added", window)
+            self.dispatch.release_all()
             return window
 
     def remove_hold(self, window_id: str) -> NodeWindow:
@@ -296,7 +594,9 @@ class Fleet:
                     "route or AGV (DELETE the route, or the AGV), not on its own"
                 )
             self.table.remove(window_id)
+            self.dispatch.hold_pending.pop(window_id, None)
             self.events.append("hold.removed", window)
+            self.dispatch.release_all()
             return window
 
     # -- queries -------------------------------------------------------------------------------

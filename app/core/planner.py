@@ -6,11 +6,13 @@ fleet does, under its lock).
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
 from app.core.budget import BudgetedCounter, PlanningBudget
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected
+from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HEURISTICS, HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile
@@ -35,16 +37,16 @@ def _start_latest(
     c = table.clearance
     latest = math.inf
     for w in table.node_windows(node=start):
-        if w.holder == agv_id or w.end <= start_time + TIME_EPS:
+        if w.holder == agv_id or w.hi <= start_time + TIME_EPS:
             continue
-        if w.start < start_time + c - TIME_EPS:
-            until = "with no end" if w.end == math.inf else f"until {w.end:.6g} s"
+        if w.lo < start_time + c - TIME_EPS:
+            until = "with no end" if w.hi == math.inf else f"until {w.hi:.6g} s"
             raise NoRoute(
                 f"the start node {wmap.node_ids[start]!r} is held by {w.holder!r} "
                 f"({w.kind} window) at the start time {start_time:.6g} s, {until}: "
                 "start later or elsewhere"
             )
-        latest = min(latest, w.start - c)
+        latest = min(latest, w.lo - c)
     return latest
 
 
@@ -62,6 +64,7 @@ def plan_route(
     algorithm: str = "sipp",
     heuristic: str = "exact",
     held_from: float | None = None,
+    execution: ExecutionModel | None = None,
 ) -> Route:
     """The earliest conflict-free route (sipp), or the paper's (validated); raises NoRoute,
     RouteRejected or PlanningBudgetExceeded, never commits. `held_from`: where the AGV's
@@ -97,7 +100,9 @@ def plan_route(
                       counter.reopened, counter.elapsed_ms(), warm)
     route = Route(agv_id, steps, start_time, stats, start_heading=start_heading,
                   held_from=held_from)
-    nodes, lanes = route_windows(wmap, table, route)
+    model = execution or ExecutionModel.build("timetable", profile)
+    counter_ids = itertools.count(1)
+    nodes, lanes = route_windows(wmap, model, route, lambda: f"new-{next(counter_ids)}")
     conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id)
     if conflicts:
         who = "the paper's rules produced" if algorithm == "paper" else "the planner produced"
@@ -117,7 +122,7 @@ def _reachable(
     walls = {
         w.node for w in table.endless_windows()
         if w.holder != agv_id
-        and w.start <= start_time + table.clearance + TIME_EPS
+        and w.lo <= start_time + table.clearance + TIME_EPS
     }
     if goal in walls:
         return False
@@ -141,7 +146,7 @@ def _no_route_detail(
 ) -> str:
     name_s, name_g = wmap.node_ids[start], wmap.node_ids[goal]
     forever = [w for w in table.node_windows(node=goal)
-               if w.holder != agv_id and w.end == math.inf]
+               if w.holder != agv_id and w.hi == math.inf]
     if forever:
         return (f"no conflict-free route from {name_s!r} to {name_g!r}: the goal is held with "
                 f"no end by {forever[0].holder!r} ({forever[0].kind}); release it first")

@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 from app.core.budget import PlanningBudget
 from app.core.errors import Conflict, InvalidMap, LimitReached, NotFound
+from app.core.execution import ExecutionModel
 from app.core.fleet import Fleet
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicCache
@@ -46,8 +47,8 @@ class MapRegistry:
                 f"{self.max_nodes} per map"
             )
 
-    def add(self, wmap: WarehouseMap, profile: VehicleProfile, map_id: str | None = None
-            ) -> Fleet:
+    def add(self, wmap: WarehouseMap, profile: VehicleProfile, map_id: str | None = None,
+            execution: ExecutionModel | None = None) -> Fleet:
         self.check_size(wmap.node_count)
         with self._lock:
             if map_id is None:
@@ -59,7 +60,7 @@ class MapRegistry:
                 raise LimitReached(f"the service already holds {self.max_maps} maps, the "
                                    "limit: DELETE one first")
             fleet = Fleet(map_id, wmap, profile, self.cache, self.budget, self.max_agvs,
-                          self.clock)
+                          self.clock, execution=execution)
             self._fleets[map_id] = fleet
             return fleet
 

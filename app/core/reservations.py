@@ -40,6 +40,19 @@ class NodeWindow:
     dtime: float | None = None
     tnode: bool | None = None
     step: int | None = None  # index of the route step that holds it
+    #: Confirmed maps: a released, unpassed step; nothing new may be placed before it.
+    released: bool = False
+    #: Its route has no finite timetable here (behind a breakdown): it holds with no end.
+    blocked: bool = False
+
+    @property
+    def lo(self) -> float:
+        """Where it holds the node from for anyone placing something new."""
+        return -INF if self.released else self.start
+
+    @property
+    def hi(self) -> float:
+        return INF if self.blocked else self.end
 
 
 @dataclass(slots=True)
@@ -114,7 +127,7 @@ class ReservationTable:
             counts = self._holder_nodes.setdefault(window.holder, {})
             counts[window.node] = counts.get(window.node, 0) + 1
             self._safe_cache.pop(window.node, None)
-            if window.end == INF:
+            if window.hi == INF:
                 self._endless[window.id] = window
         else:
             self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key)).add(window)
@@ -151,10 +164,14 @@ class ReservationTable:
     def set_end(self, window_id: str, end: float) -> None:
         """Shorten (or lengthen) a node window in place, e.g. a parking window that a new
         route replaces from its start on."""
+        self.update(window_id, end=end)
+
+    def update(self, window_id: str, **fields: object) -> None:
+        """Change a window's times or flags in place (same id): re-timing, release."""
         window = self._by_id[window_id]
-        assert isinstance(window, NodeWindow)
         self.remove(window_id)
-        window.end = end
+        for name, value in fields.items():
+            setattr(window, name, value)
         self.add(window)
 
     def release_holder(self, holder: str) -> list[NodeWindow | LaneWindow]:
@@ -225,7 +242,7 @@ class ReservationTable:
         return [
             w
             for w in self._nodes.get(node, ())
-            if w.holder != exclude and overlaps(w.start, w.end, start, end)
+            if w.holder != exclude and overlaps(w.lo, w.hi, start, end)
         ]
 
     def lane_blockers(
@@ -264,9 +281,9 @@ class ReservationTable:
             cached = self._safe_cache.get(node)
             if cached is not None:
                 return cached
-        blocked = [
-            (w.start, w.end) for w in self._nodes[node] if not own or w.holder != exclude
-        ]
+        blocked = sorted(
+            (w.lo, w.hi) for w in self._nodes[node] if not own or w.holder != exclude
+        )
         intervals = _gaps(blocked, self.clearance)
         if not own:
             self._safe_cache[node] = intervals

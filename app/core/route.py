@@ -4,6 +4,7 @@ and how the search went."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 __all__ = ["PlanStats", "Route", "Step"]
 
@@ -48,6 +49,24 @@ class Route:
     #: previous window there began: idle `since`, -inf for all along, its last goal's
     #: window), or `start_time` for an AGV that held nothing there.
     held_from: float | None = None
+    # -- execution (§7): kept by the fleet's dispatcher ---------------------------------
+    #: Index of the last step its AGV reported (0: it stands at its start).
+    reported: int = 0
+    #: Index of the last step it may enter.
+    released_until: int = 0
+    #: What the first unreleased step waits for (dispatch.Wait items).
+    waiting_for: list[Any] = field(default_factory=list)
+    #: The first step with no finite time (behind a breakdown or an open-ended hold), and
+    #: the step it waits at (its windows from there on hold with no end), and for whom.
+    blocked: int | None = None
+    blocked_from: int | None = None
+    blocked_by: tuple[Any, ...] = ()
+    #: (step, until): its AGV may not leave that step before `until` (inf: broken down).
+    delay: tuple[int, float] | None = None
+    #: Cancelled on a confirmed map: cut at its stop point, driven there, then idle.
+    cancelled: bool = False
+    #: VDA 5050: released_until of each order update sent (index = orderUpdateId).
+    order_updates: list[int] = field(default_factory=list)
 
     @property
     def start_window_begin(self) -> float:

@@ -6,8 +6,9 @@ collide is refused, whichever algorithm produced it.
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 
+from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
 from app.core.kinematics import TIME_EPS, format_span
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable, overlaps
@@ -17,24 +18,25 @@ __all__ = ["find_conflicts", "route_windows"]
 
 
 def route_windows(
-    wmap: WarehouseMap, table: ReservationTable, route: Route
+    wmap: WarehouseMap, model: ExecutionModel, route: Route, next_id: Callable[[], str]
 ) -> tuple[list[NodeWindow], list[LaneWindow]]:
-    """Node windows [atime − c, dtime + c] (the start's from where the AGV's previous window
-    there began, or the start time itself; the goal's with no end) and lane windows [dtime(u), atime(v)] of a route, with new ids."""
-    c = table.clearance
+    """A route's windows in its map's execution mode, with new ids from `next_id`:
+    timetable, node windows [atime − c, dtime + c] (the start's from where the AGV's
+    previous window there began, or the start time itself; the goal's with no end) and lane
+    windows [dtime(u), atime(v)]; confirmed, node windows [commit, confirm] only (§7)."""
     nodes: list[NodeWindow] = []
     lanes: list[LaneWindow] = []
+    spans = model.spans(wmap, route.steps, route.start_window_begin)
     last = len(route.steps) - 1
-    for i, step in enumerate(route.steps):
-        start = route.start_window_begin if i == 0 else step.atime - c
-        end = math.inf if step.dtime is None else step.dtime + c
-        nodes.append(NodeWindow(table.next_id(), "route", route.agv_id, step.node, start, end,
+    for i, (step, (start, end)) in enumerate(zip(route.steps, spans, strict=True)):
+        nodes.append(NodeWindow(next_id(), "route", route.agv_id, step.node, start, end,
                                 step.atime, step.dtime, step.tnode, i))
-        if i < last:
+    if not model.confirmed:
+        for i, step in enumerate(route.steps[:last]):
             nxt = route.steps[i + 1]
             arc = wmap.arc_between(step.node, nxt.node)
             assert arc is not None and step.dtime is not None
-            lanes.append(LaneWindow(table.next_id(), route.agv_id, arc.lane, arc.direction,
+            lanes.append(LaneWindow(next_id(), route.agv_id, arc.lane, arc.direction,
                                     arc.index, step.dtime, nxt.atime, i))
     return nodes, lanes
 
@@ -52,11 +54,19 @@ def find_conflicts(
     found: list[str] = []
     for w in nodes:
         for other in table.node_blockers(w.node, w.start, w.end, exclude=holder):
-            found.append(
-                f"node conflict at node {wmap.node_ids[w.node]!r}: "
-                f"{format_span(w.start, w.end)} overlaps {other.holder!r}'s {other.kind} "
-                f"window {format_span(other.start, other.end)}"
-            )
+            if other.released and not overlaps(other.start, other.end, w.start, w.end):
+                found.append(
+                    f"node {wmap.node_ids[w.node]!r}: {format_span(w.start, w.end)} would "
+                    f"come before {other.holder!r}'s step there "
+                    f"{format_span(other.start, other.end)}, which is released (the AGV may "
+                    "already be on its way) and not yet passed"
+                )
+            else:
+                found.append(
+                    f"node conflict at node {wmap.node_ids[w.node]!r}: "
+                    f"{format_span(w.start, w.end)} overlaps {other.holder!r}'s {other.kind} "
+                    f"window {format_span(other.lo, other.hi)}"
+                )
             if len(found) >= limit:
                 return found
     for lw in lanes:

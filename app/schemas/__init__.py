@@ -3,7 +3,16 @@
 The core never sees these: the routers convert at the edge.
 """
 
-from app.schemas.agvs import AgvCreate, AgvList, AgvPublic, ProgressCreate, ProgressPublic
+from app.schemas.agvs import (
+    AgvCreate,
+    AgvList,
+    AgvPublic,
+    ClockCreate,
+    ClockPublic,
+    DelayCreate,
+    ProgressCreate,
+    ProgressPublic,
+)
 from app.schemas.events import AgvRemovedData, ResetData
 from app.schemas.health import HealthPublic, ProblemTypePublic, ReadyPublic
 from app.schemas.maps import (
@@ -22,11 +31,13 @@ from app.schemas.maps import (
 from app.schemas.problems import FieldError, Problem, ValidationProblem
 from app.schemas.reservations import ReservationCreate, ReservationList, ReservationPublic
 from app.schemas.routes import (
+    BlockedPublic,
     PlanStatsPublic,
     RouteCreate,
     RouteList,
     RoutePublic,
     StepPublic,
+    WaitPublic,
 )
 
 __all__ = [
@@ -36,6 +47,10 @@ __all__ = [
     "AgvRemovedData",
     "ArcCreate",
     "ArcPublic",
+    "BlockedPublic",
+    "ClockCreate",
+    "ClockPublic",
+    "DelayCreate",
     "FieldError",
     "GridCreate",
     "HealthPublic",
@@ -62,4 +77,5 @@ __all__ = [
     "ValidationProblem",
     "VehicleCreate",
     "VehiclePublic",
+    "WaitPublic",
 ]

@@ -7,8 +7,10 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.schemas.common import Heading, NodeId, Time
+from app.schemas.routes import RoutePublic
 
-__all__ = ["AgvCreate", "AgvList", "AgvPublic", "ProgressCreate", "ProgressPublic"]
+__all__ = ["AgvCreate", "AgvList", "AgvPublic", "ClockCreate", "ClockPublic", "DelayCreate",
+           "ProgressCreate", "ProgressPublic"]
 
 
 class AgvCreate(BaseModel):
@@ -52,28 +54,70 @@ class AgvList(BaseModel):
 
 
 class ProgressCreate(BaseModel):
-    """Exactly one of `node` (reached on its route) and `time` (reached on its route)."""
+    """The AGV reached `node` (step `step` of its route) at `time`; or, with `time` alone,
+    the clock moved (timetable maps: the windows that ended by then are freed, v1)."""
 
     model_config = ConfigDict(
-        extra="forbid", json_schema_extra={"examples": [{"node": 5}, {"time": 12.0}]}
+        extra="forbid", json_schema_extra={"examples": [{"node": 14, "time": 7.2, "step": 5},
+                                                        {"node": 5}, {"time": 12.0}]}
     )
 
     node: NodeId | None = None
-    time: Time | None = None
+    time: Time | None = Field(None, description="When it got there (required with `node` on "
+                              "confirmed maps; timetable maps: unknown, nothing re-timed).")
+    step: int | None = Field(None, ge=0, description="Index into the route's `steps`; "
+                             "needed where the rest of the route visits the node twice.")
 
     @model_validator(mode="after")
     def _one(self) -> ProgressCreate:
-        if (self.node is None) == (self.time is None):
-            raise ValueError("give exactly one of 'node' and 'time'")
+        if self.node is None and self.time is None:
+            raise ValueError("give 'node' (with 'time') or 'time'")
+        if self.node is None and self.step is not None:
+            raise ValueError("'step' goes with 'node'")
         return self
+
+
+class DelayCreate(BaseModel):
+    """The AGV stands at `node` and cannot leave before `until` (null: broken down)."""
+
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"node": 14, "until": 12.0},
+                                                        {"until": None}]}
+    )
+
+    node: NodeId | None = Field(None, description="Its last reported node by default, or a "
+                                "later released step it stopped at.")
+    until: Time | None = Field(description="Null: a breakdown, it holds the node with no end "
+                               "until a delay with a finite `until` or a report beyond it.")
+
+
+class ClockCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"time": 42.0}]})
+
+    time: Time
+
+
+class ClockPublic(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [{"map_id": "hall-a",
+                                                               "time": 42.0}]})
+
+    map_id: str
+    time: float | None = Field(description="The map's clock; null before any report.")
 
 
 class ProgressPublic(BaseModel):
     model_config = ConfigDict(
-        json_schema_extra={"examples": [{"agv_id": "AGV2", "node": 5, "released": 8}]}
+        json_schema_extra={"examples": [{"agv_id": "AGV2", "node": 5, "time": 7.2,
+                                         "late": 0.7, "released": 2, "retimed": ["AGV3"],
+                                         "route": None}]}
     )
 
     agv_id: str
-    node: NodeId | None = Field(None, description="As asked (absent when `time` was given).")
-    time: float | None = Field(None, description="As asked (absent when `node` was given).")
-    released: int = Field(description="Windows released.")
+    node: NodeId | None = Field(None, description="Where it stands (absent for `time` alone).")
+    time: float | None = Field(None, description="The report's time (delay: the map's clock).")
+    late: float = Field(0.0, description="Seconds behind the timetable at that node (0 if on "
+                        "time or early).")
+    released: int = Field(description="Windows freed (v1's name).")
+    retimed: list[str] = Field(default_factory=list, description="AGVs whose timetables "
+                               "changed.")
+    route: RoutePublic | None = Field(None, description="The AGV's route now.")

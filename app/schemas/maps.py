@@ -23,6 +23,7 @@ __all__ = [
     "VehiclePublic",
 ]
 
+Execution = Literal["timetable", "confirmed"]
 Coordinate = Annotated[float, Field(ge=-1e9, le=1e9, allow_inf_nan=False)]
 GridNode = Annotated[StrictInt, Field(ge=1)]
 GridPair = tuple[GridNode, GridNode]
@@ -104,6 +105,10 @@ class VehicleCreate(_Input):
     clearance: float = Field(0.5, gt=0.0, le=3600.0, allow_inf_nan=False,
                              description="Seconds a node is held before arrival and after "
                              "departure; at least v/(2a).")
+    length: float | None = Field(
+        None, ge=0.0, le=1e6, allow_inf_nan=False,
+        description="The vehicle's body length, m (confirmed maps: a report at a node this "
+        "far on proves it has left the last one). Null: 2·speed·clearance.")
 
 
 class MapCreate(_Input):
@@ -118,6 +123,14 @@ class MapCreate(_Input):
     arcs: list[ArcCreate] | None = None
     movingai: MovingAICreate | None = None
     vehicle: VehicleCreate | None = Field(None, description="Default: the paper's profile.")
+    execution: Execution = Field(
+        "timetable", description="`timetable` (default): §4 windows, for fleets that drive "
+        "by the clock; `confirmed`: windows from the moment a vehicle can no longer stop "
+        "short of a node until a report proves it has left it, safe and deadlock-free "
+        "whatever the delays (planning-model §7).")
+    release_horizon: int = Field(
+        3, ge=1, le=10_000, description="Steps beyond an AGV's last reported one that may be "
+        "released to it (stretched as far as it needs to stop in time).")
 
     @model_validator(mode="after")
     def _one_layout(self) -> MapCreate:
@@ -136,6 +149,7 @@ class VehiclePublic(BaseModel):
     deceleration: float | None
     rotation_time: float
     clearance: float
+    length: float = Field(description="Body length, m (2·speed·clearance unless given).")
 
 
 class NodePublic(BaseModel):
@@ -161,7 +175,9 @@ class MapPublic(BaseModel):
             "examples": [
                 {"id": "paper-8x8", "kind": "grid", "node_count": 64, "arc_count": 224,
                  "rows": 8, "cols": 8, "spacing": 1.0,
-                 "vehicle": PAPER_GRID_EXAMPLE["vehicle"], "agv_count": 0,
+                 "vehicle": {**PAPER_GRID_EXAMPLE["vehicle"], "length": 1.0},
+                 "execution": "timetable", "release_horizon": 3, "clock": None,
+                 "agv_count": 0,
                  "route_count": 0, "nodes": None, "arcs": None, "blocked_nodes": None}
             ]
         }
@@ -175,6 +191,10 @@ class MapPublic(BaseModel):
     cols: int | None = Field(None, description="Grids only.")
     spacing: float | None = Field(None, description="Grids only: metres between nodes.")
     vehicle: VehiclePublic
+    execution: Execution = "timetable"
+    release_horizon: int = 3
+    clock: float | None = Field(None, description="The map's clock: the latest time a "
+                                "report or heartbeat carried; null before the first.")
     agv_count: int = Field(description="AGVs with a route or standing idle.")
     route_count: int
     nodes: list[NodePublic] | None = Field(None, description="With `?include=geometry`.")

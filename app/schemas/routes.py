@@ -8,7 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from app.schemas.common import AgvId, Heading, NodeId, Time
 
-__all__ = ["PlanStatsPublic", "RouteCreate", "RouteList", "RoutePublic", "StepPublic"]
+__all__ = ["BlockedPublic", "PlanStatsPublic", "RouteCreate", "RouteList", "RoutePublic",
+           "StepPublic", "WaitPublic"]
 
 ROUTE_EXAMPLE: dict[str, Any] = {"agv_id": "AGV2", "start": 1, "goal": 8, "start_time": 0.0,
                  "start_heading": "E", "algorithm": "sipp", "heuristic": "exact",
@@ -36,6 +37,31 @@ class RouteCreate(BaseModel):
         "rules, for comparison (its routes are validated before commit).")
     heuristic: HeuristicName = "exact"
     dry_run: bool = Field(False, description="Plan without committing (answers 200).")
+    replan: bool = Field(
+        False, description="Re-plan the AGV's route in progress: the new route starts at "
+        "its `released_until` step (`start` must be that node; `start_time` is its planned "
+        "arrival there, whatever is given), keeps the released steps and replaces the rest.")
+
+
+class WaitPublic(BaseModel):
+    """What a step waits for: the window of another holder before it at a node (or lane)."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"node": 14, "agv_id": "AGV1"}]})
+
+    node: NodeId | None = None
+    lane: list[NodeId] | None = Field(None, description="`[from, to]` of the other's "
+                                      "traversal (timetable maps).")
+    agv_id: str | None = None
+    hold_id: str | None = None
+    closure_id: str | None = None
+
+
+class BlockedPublic(BaseModel):
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"step": 4, "by": {"node": 14, "agv_id": "AGV1"}}]})
+
+    step: int = Field(description="The first step with no finite time.")
+    by: WaitPublic | None = Field(description="What holds it with no end.")
 
 
 class StepPublic(BaseModel):
@@ -76,7 +102,9 @@ class RoutePublic(BaseModel):
                  ],
                  "stats": {"algorithm": "sipp", "heuristic": "exact",
                            "heuristic_used": "exact", "expanded": 2, "generated": 16,
-                           "reopened": 0, "planning_ms": 0.4, "heuristic_warm": True}}
+                           "reopened": 0, "planning_ms": 0.4, "heuristic_warm": True},
+                 "released_until": 2, "waiting_for": [], "blocked": None, "reported": 0,
+                 "cancelled": False}
             ]
         }
     )
@@ -92,6 +120,17 @@ class RoutePublic(BaseModel):
     arrival_time: float
     steps: list[StepPublic]
     stats: PlanStatsPublic
+    released_until: int = Field(0, description="Index into `steps` of the last step the "
+                                "AGV may enter (step 0 always).")
+    waiting_for: list[WaitPublic] = Field(
+        default_factory=list, description="What the first unreleased step waits for; empty "
+        "when released to the goal (or when only the release horizon holds it).")
+    blocked: BlockedPublic | None = Field(
+        None, description="Null, or the step from which the route has no finite timetable "
+        "(behind a breakdown or an open-ended hold) and what blocks it.")
+    reported: int = Field(0, description="Index of the last step its AGV reported.")
+    cancelled: bool = Field(False, description="Cancelled on a confirmed map: cut at its "
+                            "stop point; the AGV drives there and then stands idle.")
 
 
 class RouteList(BaseModel):

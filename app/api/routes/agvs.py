@@ -4,11 +4,21 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response, status
 
-from app.api.convert import agv_public, routed_agv_public
+from app.api.convert import agv_public, route_public, routed_agv_public
 from app.api.deps import AgvIdPath, FleetDep, resolve_node
 from app.api.errors import ApiProblem
 from app.api.openapi import problems
-from app.schemas import AgvCreate, AgvList, AgvPublic, ProgressCreate, ProgressPublic
+from app.core import Fleet
+from app.core.fleet import Report
+from app.core.graph import NodeId
+from app.schemas import (
+    AgvCreate,
+    AgvList,
+    AgvPublic,
+    DelayCreate,
+    ProgressCreate,
+    ProgressPublic,
+)
 
 router = APIRouter(prefix="/v1/maps/{map_id}/agvs", tags=["agvs"])
 
@@ -85,20 +95,49 @@ def remove_agv(agv_id: AgvIdPath, fleet: FleetDep) -> Response:
 @router.post(
     "/{agv_id}/progress",
     operation_id="report_progress",
-    response_description="What was released.",
+    response_description="What the report did.",
     summary="Report progress along a route",
-    description="The AGV has reached `node` on its route (or the time `time`): the windows "
-    "of the steps and lanes before it (or that end by then) are released; the window of "
-    "the node it stands on, and all after, stay. `404` when the AGV has no route, `422` "
-    "when the node is not on (the rest of) its route.",
-    response_model_exclude_none=True,
-    responses=problems(404, 422),
+    description="The AGV reached `node` at `time` (`step`: which visit, where the rest of "
+    "the route passes the node twice; the last reported node again is a repeat and changes "
+    "nothing). The windows it has left are freed (`released`); a late report re-times its "
+    "remaining steps and every window ordered after them (`retimed`), an early one moves "
+    "only that step; releases go on (`route.released_until`). Confirmed maps need `time` "
+    "and refuse a step beyond `released_until` (`409`). `{\"time\"}` alone moves the map's "
+    "clock (timetable maps: frees the windows that ended by then, v1). `404` when the AGV "
+    "has no route, `422` when the node is not on the rest of its route.",
+    responses=problems(404, 409, 422),
 )
 def report_progress(agv_id: AgvIdPath, body: ProgressCreate,
                     fleet: FleetDep) -> ProgressPublic:
-    if body.node is not None:
-        node = resolve_node(fleet, body.node)
-        released = fleet.progress(agv_id, node=node)
-        return ProgressPublic(agv_id=agv_id, node=node, released=released)
-    released = fleet.progress(agv_id, at_time=body.time)
-    return ProgressPublic(agv_id=agv_id, time=body.time, released=released)
+    node = None if body.node is None else resolve_node(fleet, body.node)
+    with fleet.lock:
+        report = fleet.report(agv_id, node, body.time, body.step,
+                              time_only=node is None)
+        return _report_public(fleet, report, node)
+
+
+@router.post(
+    "/{agv_id}/delay",
+    operation_id="report_delay",
+    response_description="What the delay did.",
+    summary="Report a delay or a breakdown",
+    description="The AGV stands at `node` (its last reported one by default, or a later "
+    "released step it stopped at) and cannot leave before `until`: its timetable and every "
+    "one ordered after it are re-timed (`retimed`), the wait at the latest node where each "
+    "can stop. `until: null` is a breakdown: it holds the node with no end, and routes "
+    "behind it there are `blocked` until a delay with a finite `until` or a progress "
+    "report beyond that node ends it.",
+    responses=problems(404, 422),
+)
+def report_delay(agv_id: AgvIdPath, body: DelayCreate, fleet: FleetDep) -> ProgressPublic:
+    node = None if body.node is None else resolve_node(fleet, body.node)
+    with fleet.lock:
+        report = fleet.delay(agv_id, node, body.until)
+        return _report_public(fleet, report, fleet.map.node_ids[report.node]
+                              if report.node is not None else None)
+
+
+def _report_public(fleet: Fleet, report: Report, node: NodeId | None) -> ProgressPublic:
+    return ProgressPublic(agv_id=report.agv_id, node=node, time=report.time,
+                          late=round(report.late, 9), released=report.released,
+                          retimed=report.retimed, route=route_public(fleet, report.route))

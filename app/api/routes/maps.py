@@ -11,6 +11,7 @@ from app.api.deps import FleetDep, MapIdPath, StateDep
 from app.api.errors import ApiProblem
 from app.api.openapi import problems
 from app.core import ArcSpec, NodeSpec, VehicleProfile, WarehouseMap, grid_map, parse_movingai
+from app.core.execution import ExecutionModel
 from app.schemas import MapCreate, MapList, MapPublic
 
 router = APIRouter(prefix="/v1/maps", tags=["maps"])
@@ -78,8 +79,11 @@ def build_map(body: MapCreate, max_nodes: int) -> WarehouseMap:
 )
 def create_map(body: MapCreate, state: StateDep, response: Response) -> MapPublic:
     wmap = build_map(body, state.settings.max_nodes)
-    profile = VehicleProfile(**body.vehicle.model_dump()) if body.vehicle else VehicleProfile()
-    fleet = state.registry.add(wmap, profile, body.id)
+    vehicle = body.vehicle.model_dump() if body.vehicle else {}
+    length = vehicle.pop("length", None)
+    profile = VehicleProfile(**vehicle)
+    execution = ExecutionModel.build(body.execution, profile, length, body.release_horizon)
+    fleet = state.registry.add(wmap, profile, body.id, execution)
     response.headers["Location"] = f"/v1/maps/{fleet.map_id}"
     return map_public(fleet)
 

@@ -32,8 +32,11 @@ router = APIRouter(prefix="/v1/maps/{map_id}/routes", tags=["routes"])
     "commits it: `201`, `Location: /v1/maps/{map_id}/routes/{agv_id}`. `dry_run: true` "
     "plans without committing and answers `200` with the same body. An AGV that already "
     "holds a route must start at its goal, no earlier than its arrival (its heading "
-    "defaults to the one it arrived with); an idle AGV at its idle node. Nothing is "
-    "committed on any error.",
+    "defaults to the one it arrived with); an idle AGV at its idle node. On a `confirmed` "
+    "map an AGV on its way gets its next route after its goal is reported, or re-plans "
+    "this one with `replan: true` (from its `released_until` step). The route carries "
+    "its release: `released_until`, `waiting_for`, `blocked`. Nothing is committed on any "
+    "error.",
     responses={
         200: {"model": RoutePublic, "description": "Dry run: the route, not committed."},
         **problems(404, 409, 422, 503,
@@ -51,7 +54,7 @@ def plan_route(body: RouteCreate, fleet: FleetDep, response: Response) -> RouteP
     goal = resolve_node(fleet, body.goal)
     heading = body.start_heading if "start_heading" in body.model_fields_set else UNSET
     route = fleet.plan(body.agv_id, start, goal, body.start_time, heading, body.algorithm,
-                       body.heuristic, body.dry_run)
+                       body.heuristic, body.dry_run, replan=body.replan)
     if body.dry_run:
         response.status_code = status.HTTP_200_OK
     else:
@@ -70,9 +73,8 @@ def plan_route(body: RouteCreate, fleet: FleetDep, response: Response) -> RouteP
     responses=problems(404, 422),
 )
 def list_routes(fleet: FleetDep) -> RouteList:
-    with fleet.lock:
-        routes = list(fleet.routes.values())
-    return RouteList(items=[route_public(fleet, r) for r in routes])
+    with fleet.lock:  # re-timing changes routes in place
+        return RouteList(items=[route_public(fleet, r) for r in fleet.routes.values()])
 
 
 @router.get(
@@ -84,10 +86,12 @@ def list_routes(fleet: FleetDep) -> RouteList:
     responses=problems(404, 422),
 )
 def get_route(agv_id: AgvIdPath, fleet: FleetDep) -> RoutePublic:
-    route = fleet.routes.get(agv_id)
-    if route is None:
-        raise ApiProblem("not-found", f"AGV {agv_id!r} has no route on map {fleet.map_id!r}")
-    return route_public(fleet, route)
+    with fleet.lock:
+        route = fleet.routes.get(agv_id)
+        if route is None:
+            raise ApiProblem("not-found",
+                             f"AGV {agv_id!r} has no route on map {fleet.map_id!r}")
+        return route_public(fleet, route)
 
 
 @router.delete(
@@ -96,9 +100,11 @@ def get_route(agv_id: AgvIdPath, fleet: FleetDep) -> RoutePublic:
     operation_id="release_route",
     response_description="Released: the AGV holds nothing.",
     summary="Release an AGV's route",
-    description="Cancels the order: every window of the route is released and the AGV "
-    "holds nothing. (A vehicle that stopped somewhere and stands there is `PUT` idle at "
-    "that node instead.)",
+    description="Cancels the order. Timetable maps: every window of the route is released "
+    "and the AGV holds nothing. Confirmed maps (positive confirmation): the route is cut at "
+    "its stop point — its breakdown node, else its `released_until` step — and everything "
+    "beyond is freed; the AGV goes on reporting up to that step and then stands idle there. "
+    "(A vehicle found standing somewhere is `PUT` idle at that node instead.)",
     responses=problems(404, 422),
 )
 def release_route(agv_id: AgvIdPath, fleet: FleetDep) -> Response:

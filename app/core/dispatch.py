@@ -1,0 +1,311 @@
+"""The passing order of one map (planning model §7): release, re-timing, blocked routes.
+
+At every node the windows of different holders are disjoint, so sorted by start they are
+that node's passing order (lanes too, on timetable maps). A route's step is *released*
+when the step before it is, it lies within the release horizon, and every window before
+its own there is *passed*: a route window once its AGV reported the step that frees it
+(it is then gone from the table), a hold or idle window once its end lies behind the
+map's clock. Re-timing is a longest-path propagation over step events: a route whose
+times moved pushes the windows after its own at each node, transitively, each to the
+earliest time its order and the kinematics allow (`execution.retime_steps`).
+
+The fleet calls `Dispatcher` under its lock after every change; nothing here locks.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+
+from app.core.events import EventLog
+from app.core.execution import ExecutionModel, StepBounds, retime_steps
+from app.core.graph import WarehouseMap
+from app.core.kinematics import TIME_EPS
+from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
+from app.core.route import Route
+
+__all__ = ["Dispatcher", "Wait"]
+
+INF = math.inf
+
+
+@dataclass(frozen=True, slots=True)
+class Wait:
+    """What a step waits for: another holder's window at a node (or lane)."""
+
+    node: int | None
+    lane: tuple[int, int] | None
+    agv_id: str | None
+    hold_id: str | None
+
+    def public(self, wmap: WarehouseMap) -> dict[str, object]:
+        out: dict[str, object] = {}
+        if self.node is not None:
+            out["node"] = wmap.node_ids[self.node]
+        if self.lane is not None:
+            out["lane"] = [wmap.node_ids[self.lane[0]], wmap.node_ids[self.lane[1]]]
+        if self.agv_id is not None:
+            out["agv_id"] = self.agv_id
+        if self.hold_id is not None:
+            out["hold_id"] = self.hold_id
+        return out
+
+
+def _wait_for(window: NodeWindow) -> Wait:
+    if window.kind == "hold":
+        return Wait(window.node, None, None, window.id)
+    return Wait(window.node, None, window.holder, None)
+
+
+class Dispatcher:
+    def __init__(self, wmap: WarehouseMap, model: ExecutionModel, table: ReservationTable,
+                 routes: dict[str, Route], events: EventLog,
+                 clock: Callable[[], float]) -> None:
+        self.map = wmap
+        self.model = model
+        self.table = table
+        self.routes = routes
+        self.events = events
+        self.clock = clock  # the map's clock (latest reported time)
+        self.hold_pending: dict[str, bool] = {}
+
+    # -- the order at one node --------------------------------------------------------------
+    def before(self, window: NodeWindow) -> list[NodeWindow]:
+        """Windows of other holders ordered before this one at its node (an idle AGV that
+        stands on it while this window is open counts as before, whatever its start: it
+        is there)."""
+        out = []
+        for w in self.table.node_windows(node=window.node):
+            if w.holder == window.holder:
+                continue
+            if w.start < window.start - TIME_EPS or (
+                w.kind == "idle" and w.start < window.end - TIME_EPS
+            ):
+                out.append(w)
+        return out
+
+    def after(self, window: NodeWindow) -> list[NodeWindow]:
+        return [w for w in self.table.node_windows(node=window.node)
+                if w.holder != window.holder and w is not window and (
+                    w.start >= window.start - TIME_EPS
+                    or (window.kind == "idle" and w.end > window.start + TIME_EPS))]
+
+    def passed(self, window: NodeWindow) -> bool:
+        """Route windows leave the table once passed; holds and idle windows pass with
+        the clock."""
+        if window.kind == "route":
+            return False
+        return window.hi <= self.clock() + TIME_EPS
+
+    def lanes_before(self, lane: LaneWindow) -> list[LaneWindow]:
+        """Traversals of the lane the other way that started before this one."""
+        return [w for w in self.table.lane_windows_from(lane.lane, -INF, lane.holder)
+                if w.direction != lane.direction and w.start < lane.start - TIME_EPS]
+
+    # -- windows of a route -----------------------------------------------------------------
+    def node_window(self, route: Route, k: int) -> NodeWindow | None:
+        w = self.table.get(route.window_ids[k]) if k < len(route.steps) else None
+        return w if isinstance(w, NodeWindow) else None
+
+    def lane_window(self, route: Route, k: int) -> LaneWindow | None:
+        """The lane window of the arc into step k (timetable maps)."""
+        index = len(route.steps) + k - 1
+        if k < 1 or index >= len(route.window_ids):
+            return None
+        w = self.table.get(route.window_ids[index])
+        return w if isinstance(w, LaneWindow) else None
+
+    # -- release ------------------------------------------------------------------------------
+    def release(self, route: Route) -> bool:
+        """Extend the route's released steps as far as the order and horizon allow;
+        whether `released_until` grew."""
+        steps = route.steps
+        last = len(steps) - 1
+        stops = [s.tnode for s in steps]
+        limit = min(last, route.reported + self.model.release_horizon)
+        while limit < last and not self.model.can_stop_at(self.map, steps, stops, limit):
+            limit += 1  # the vehicle must be able to stop at its last released step
+        k = max(route.released_until, route.reported)
+        waits: list[Wait] = []
+        while k < last:
+            nxt = k + 1
+            if route.blocked_from is not None and nxt > route.blocked_from:
+                waits = list(route.blocked_by)
+                break
+            waits = self.waits_of(route, nxt)
+            if waits or nxt > limit:
+                break
+            k = nxt
+        grew = k > route.released_until
+        route.released_until = k
+        route.waiting_for = [] if k == last else waits
+        if self.model.confirmed:
+            for i in range(k + 1):
+                w = self.node_window(route, i)
+                if w is not None and not w.released:
+                    self.table.update(w.id, released=True)
+        return grew
+
+    def waits_of(self, route: Route, k: int) -> list[Wait]:
+        """The unpassed windows before the route's step k."""
+        out: list[Wait] = []
+        w = self.node_window(route, k)
+        if w is not None:
+            out += [_wait_for(b) for b in self.before(w) if not self.passed(b)]
+        lane = self.lane_window(route, k)
+        if lane is not None:
+            arc = self.map.arcs[lane.arc]
+            out += [Wait(None, (arc.tail, arc.head), b.holder, None)
+                    for b in self.lanes_before(lane)]
+        return out
+
+    def release_all(self) -> None:
+        for route in self.routes.values():
+            if self.release(route):
+                self.events.append("route.advanced", {
+                    "agv_id": route.agv_id, "released_until": route.released_until,
+                    "waiting_for": [w.public(self.map) for w in route.waiting_for]})
+        for w in list(self.table.node_windows()):
+            if w.kind != "hold":
+                continue
+            pending = any(not self.passed(b) for b in self.before(w))
+            was = self.hold_pending.get(w.id)
+            self.hold_pending[w.id] = pending
+            if was and not pending:
+                self.events.append("hold.active", w)
+
+    # -- re-timing ----------------------------------------------------------------------------
+    def bounds(self, route: Route) -> tuple[StepBounds, dict[int, Wait]]:
+        """Lower bounds from the windows before each remaining step; who sets each."""
+        window_after: dict[int, float] = {}
+        lane_after: dict[int, float] = {}
+        by: dict[int, Wait] = {}
+        for k in range(route.reported + 1, len(route.steps)):
+            w = self.node_window(route, k)
+            if w is not None:
+                for b in self.before(w):
+                    if b.hi > window_after.get(k, -INF):
+                        window_after[k] = b.hi
+                        by[k] = _wait_for(b)
+            lane = self.lane_window(route, k)
+            if lane is not None:
+                for lb in self.lanes_before(lane):
+                    if lb.end > lane_after.get(k, -INF):
+                        lane_after[k] = lb.end
+        leave_after: dict[int, float] = {}
+        if route.delay is not None and route.delay[0] >= route.reported:
+            leave_after[route.delay[0]] = route.delay[1]
+        return StepBounds(window_after, lane_after, leave_after), by
+
+    def retime(self, route: Route, fixed_arrival: float | None = None,
+               keep_from: dict[int, float] | None = None) -> bool:
+        """Re-time one route from its last reported step; whether anything changed."""
+        bounds, by = self.bounds(route)
+        r = route.reported
+        arrival = route.steps[r].atime if fixed_arrival is None else fixed_arrival
+        result = retime_steps(self.model, self.map, route.steps, route.start_heading,
+                              route.start_window_begin, r, arrival, bounds, keep_from)
+        blocked_from = None if result.blocked is None else result.blocked[1]
+        blocked_by: tuple[Wait, ...] = ()
+        if result.blocked is not None:
+            step = result.blocked[0]
+            if route.delay is not None and route.delay[1] == INF and step == route.delay[0] + 1:
+                blocked_by = (Wait(route.steps[route.delay[0]].node, None, route.agv_id,
+                                   None),)
+            elif step in by:
+                blocked_by = (by[step],)
+        changed = result.steps != route.steps or blocked_from != route.blocked_from
+        if not changed:
+            return False
+        became_blocked = blocked_from is not None and route.blocked_from is None
+        route.steps = result.steps
+        route.blocked_from = blocked_from
+        route.blocked_by = blocked_by
+        route.blocked = None if result.blocked is None else result.blocked[0]
+        self.rewrite_windows(route)
+        if became_blocked:
+            self.events.append("route.blocked", route)
+        return True
+
+    def rewrite_windows(self, route: Route) -> None:
+        spans = self.model.spans(self.map, route.steps, route.start_window_begin)
+        for k, step in enumerate(route.steps):
+            w = self.node_window(route, k)
+            if w is None:
+                continue
+            start, end = spans[k]
+            blocked = route.blocked_from is not None and k >= route.blocked_from
+            if (w.start, w.end, w.atime, w.dtime, w.tnode, w.blocked) != (
+                    start, end, step.atime, step.dtime, step.tnode, blocked):
+                self.table.update(w.id, start=start, end=end, atime=step.atime,
+                                  dtime=step.dtime, tnode=step.tnode, blocked=blocked)
+            lane = self.lane_window(route, k)
+            prev = route.steps[k - 1] if k else None
+            if lane is not None and prev is not None and prev.dtime is not None and (
+                    lane.start, lane.end) != (prev.dtime, step.atime):
+                self.table.update(lane.id, start=prev.dtime, end=step.atime)
+
+    def propagate(self, seeds: Iterable[str],
+                  first: Mapping[str, tuple[float | None, dict[int, float] | None]]
+                  | None = None) -> list[str]:
+        """Re-time the seed routes, then every route (and pending hold) ordered after a
+        window that moved, transitively. Returns the AGVs whose timetables changed."""
+        pending = dict(first or {})
+        queue = deque(seeds)
+        queued = set(queue)
+        changed: list[str] = []
+        rounds = 0
+        cap = 50 * (len(self.routes) + 10)
+        while queue:
+            rounds += 1
+            if rounds > cap:  # pragma: no cover - the order of step events has no cycle
+                raise AssertionError("re-timing did not settle")
+            agv = queue.popleft()
+            queued.discard(agv)
+            route = self.routes.get(agv)
+            if route is None:
+                continue
+            before = {k: (w.start, w.hi) for k in range(len(route.steps))
+                      if (w := self.node_window(route, k)) is not None}
+            arrival, keep = pending.pop(agv, (None, None))
+            if not self.retime(route, arrival, keep):
+                continue
+            if agv not in changed:
+                changed.append(agv)
+            for k, span in before.items():
+                w = self.node_window(route, k)
+                if w is None or (w.start, w.hi) == span:
+                    continue
+                for nxt in self._pushed(w):
+                    if nxt not in queued:
+                        queue.append(nxt)
+                        queued.add(nxt)
+            for k in range(1, len(route.steps)):
+                lane = self.lane_window(route, k)
+                if lane is None:
+                    continue
+                for other in self.table.lane_windows_from(lane.lane, lane.start, agv):
+                    if other.direction != lane.direction and other.holder not in queued:
+                        queue.append(other.holder)
+                        queued.add(other.holder)
+        return changed
+
+    def _pushed(self, window: NodeWindow) -> list[str]:
+        """The holders after this window at its node; pending holds move along (keeping
+        their length) and pass the push on."""
+        out: list[str] = []
+        stack = [window]
+        while stack:
+            w = stack.pop()
+            for nxt in self.after(w):
+                if nxt.kind == "route":
+                    out.append(nxt.holder)
+                elif nxt.kind == "hold" and nxt.start > self.clock() + TIME_EPS:
+                    bound = max((b.hi for b in self.before(nxt)), default=-INF)
+                    if bound > nxt.start + TIME_EPS:
+                        length = nxt.end - nxt.start
+                        self.table.update(nxt.id, start=bound, end=bound + length)
+                        stack.append(nxt)
+        return out
