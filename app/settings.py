@@ -46,6 +46,10 @@ class Settings(BaseSettings):
     heuristic_cache_mb: int = Field(
         256, ge=1, description="Memory for cached exact-heuristic tables (LRU), MiB."
     )
+    vda_manufacturer: str = Field(
+        "agv-planner", description="VDA 5050 `manufacturer` of the orders the service answers "
+        "(default of the `manufacturer` query parameter)."
+    )
     events_keepalive_seconds: float = Field(
         15.0, gt=0, description="A comment line on an idle event stream this often."
     )

@@ -46,3 +46,29 @@ def test_the_tour(client: TestClient) -> None:
         "agv_id": "AGV1", "node": 13, "released": 8}
     assert client.delete(f"{M}/routes/AGV1").status_code == 204
     assert client.get(f"{M}/reservations?agv_id=AGV1").json() == {"items": []}
+
+
+def test_the_tour_execution_step(client: TestClient) -> None:
+    """README step 5: a delay on a confirmed map and what it does to the AGV behind."""
+    b = "/v1/maps/hall-b"
+    r = client.post("/v1/maps", json={"id": "hall-b", "grid": {"rows": 8, "cols": 8},
+                                      "execution": "confirmed"})
+    assert r.status_code == 201 and r.json()["execution"] == "confirmed"
+    a = client.post(f"{b}/routes", json={"agv_id": "A", "start": 11, "goal": 16,
+                                         "start_time": 0, "start_heading": "E"}).json()
+    assert (a["arrival_time"], a["released_until"], a["waiting_for"]) == (5.5, 3, [])
+    bb = client.post(f"{b}/routes", json={"agv_id": "B", "start": 9, "goal": 14,
+                                          "start_time": 0, "start_heading": "E"}).json()
+    assert (bb["arrival_time"], bb["released_until"]) == (6.25, 1)
+    assert bb["waiting_for"] == [{"node": 11, "agv_id": "A"}]
+    r = client.post(f"{b}/agvs/A/progress", json={"node": 12, "time": 1.25})
+    assert r.status_code == 200, r.text
+    d = client.post(f"{b}/agvs/A/delay", json={"until": 20}).json()
+    assert (d["node"], d["late"], d["retimed"]) == (12, 18.75, ["A", "B"])
+    route_b = client.get(f"{b}/routes/B").json()
+    assert route_b["arrival_time"] == 24.75
+    wait = route_b["steps"][2]
+    assert (wait["node"], wait["atime"], wait["dtime"], wait["tNode"]) == (11, 3.25, 21.25,
+                                                                        True)
+    assert route_b["released_until"] == 2
+    assert route_b["waiting_for"] == [{"node": 12, "agv_id": "A"}]

@@ -195,6 +195,7 @@ class Fleet:
             self.table.add(lane_window)
         route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
         self.routes[agv] = route
+        route.order_id = f"{agv}-{self.events.last_id + 1}"  # the id of its commit event
         self.events.append("route.committed", route)
         self.dispatch.release_all()
 

@@ -67,6 +67,8 @@ class Route:
     cancelled: bool = False
     #: VDA 5050: released_until of each order update sent (index = orderUpdateId).
     order_updates: list[int] = field(default_factory=list)
+    #: VDA 5050 orderId, set when the route is committed (one per route).
+    order_id: str = ""
 
     @property
     def start_window_begin(self) -> float:

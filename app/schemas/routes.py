@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    model_serializer,
+)
 
 from app.schemas.common import AgvId, Heading, NodeId, Time
 
@@ -54,6 +60,11 @@ class WaitPublic(BaseModel):
     agv_id: str | None = None
     hold_id: str | None = None
     closure_id: str | None = None
+
+    @model_serializer(mode="wrap")
+    def _only_given(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # `{"node", "agv_id"}` as the contract writes it, not five keys with nulls.
+        return {k: v for k, v in handler(self).items() if v is not None}
 
 
 class BlockedPublic(BaseModel):
