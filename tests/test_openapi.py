@@ -86,7 +86,8 @@ def test_every_operation_is_documented(doc: dict[str, Any]) -> None:
     assert len(ids) == len(set(ids))
     assert set(ids) == {
         "create_map", "list_maps", "get_map", "delete_map", "plan_route", "list_routes",
-        "get_route", "release_route", "list_reservations", "create_hold", "get_reservation",
+        "get_route", "get_route_order", "release_route", "list_reservations", "create_hold",
+        "get_reservation",
         "delete_hold", "list_agvs", "get_agv", "set_agv_idle", "remove_agv",
         "report_progress", "report_delay", "get_clock", "advance_clock", "stream_events",
         "healthz", "readyz", "get_problem_type",

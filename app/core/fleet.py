@@ -232,7 +232,7 @@ class Fleet:
         route = Route(agv_id, steps, old.start_time, tail.stats, start_heading=old.start_heading,
                       held_from=old.held_from, reported=old.reported,
                       released_until=old.released_until, delay=old.delay,
-                      order_updates=list(old.order_updates))
+                      order_updates=list(old.order_updates), order_id=old.order_id)
         route.stats.planning_ms = tail.stats.planning_ms
         if dry_run:
             return route

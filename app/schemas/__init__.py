@@ -28,6 +28,12 @@ from app.schemas.maps import (
     VehicleCreate,
     VehiclePublic,
 )
+from app.schemas.orders import (
+    NodePositionPublic,
+    OrderEdgePublic,
+    OrderNodePublic,
+    OrderPublic,
+)
 from app.schemas.problems import FieldError, Problem, ValidationProblem
 from app.schemas.reservations import ReservationCreate, ReservationList, ReservationPublic
 from app.schemas.routes import (
@@ -59,7 +65,11 @@ __all__ = [
     "MapPublic",
     "MovingAICreate",
     "NodeCreate",
+    "NodePositionPublic",
     "NodePublic",
+    "OrderEdgePublic",
+    "OrderNodePublic",
+    "OrderPublic",
     "PlanStatsPublic",
     "Problem",
     "ProblemTypePublic",

@@ -7,16 +7,28 @@ step; nothing here locks more than that one map.
 
 from __future__ import annotations
 
+import math
+from datetime import UTC, datetime
+from typing import Annotated
 from urllib.parse import quote
 
-from fastapi import APIRouter, Response, status
+from fastapi import APIRouter, Query, Response, status
 
 from app.api.convert import route_public
-from app.api.deps import AgvIdPath, FleetDep, resolve_node
+from app.api.deps import AgvIdPath, FleetDep, StateDep, resolve_node
 from app.api.errors import ApiProblem
 from app.api.openapi import problems
-from app.core import UNSET
-from app.schemas import RouteCreate, RouteList, RoutePublic
+from app.core import UNSET, Fleet
+from app.core.route import Route
+from app.schemas import (
+    NodePositionPublic,
+    OrderEdgePublic,
+    OrderNodePublic,
+    OrderPublic,
+    RouteCreate,
+    RouteList,
+    RoutePublic,
+)
 
 router = APIRouter(prefix="/v1/maps/{map_id}/routes", tags=["routes"])
 
@@ -110,3 +122,105 @@ def get_route(agv_id: AgvIdPath, fleet: FleetDep) -> RoutePublic:
 def release_route(agv_id: AgvIdPath, fleet: FleetDep) -> Response:
     fleet.release_route(agv_id)
     return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+def _theta(heading_in: float | None, heading_out: float | None) -> float | None:
+    """Our heading (degrees CCW from +x) as VDA 5050 theta: radians in (-pi, pi]."""
+    degrees = heading_out if heading_out is not None else heading_in
+    if degrees is None:
+        return None
+    radians = math.radians(degrees % 360.0)
+    return radians - 2 * math.pi if radians > math.pi else radians
+
+
+def _order(fleet: Fleet, route: Route, update: int, first: int, released_until: int,
+           manufacturer: str, serial_number: str) -> OrderPublic:
+    """Update `update` of the route's order: nodes and edges from step `first`, released up
+    to step `released_until`. sequenceId 2k for step k, 2k + 1 for the edge leaving it."""
+    wmap = fleet.map
+    ids = wmap.node_ids
+    steps = route.steps
+    nodes = [
+        OrderNodePublic(
+            nodeId=str(ids[st.node]), sequenceId=2 * k, released=k <= released_until,
+            nodePosition=NodePositionPublic(x=wmap.xs[st.node], y=wmap.ys[st.node],
+                                            theta=_theta(st.heading_in, st.heading_out),
+                                            mapId=fleet.map_id))
+        for k, st in enumerate(steps) if k >= first
+    ]
+    edges = []
+    for k in range(first, len(steps) - 1):
+        tail, head = steps[k].node, steps[k + 1].node
+        arc = wmap.arc_between(tail, head)
+        length = arc.length if arc is not None else math.hypot(
+            wmap.xs[head] - wmap.xs[tail], wmap.ys[head] - wmap.ys[tail])
+        edges.append(OrderEdgePublic(
+            edgeId=f"{ids[tail]}-{ids[head]}", sequenceId=2 * k + 1,
+            released=k + 1 <= released_until, startNodeId=str(ids[tail]),
+            endNodeId=str(ids[head]), maxSpeed=fleet.profile.speed, length=length))
+    timestamp = datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+    return OrderPublic(headerId=update, timestamp=timestamp, version="2.0.0",
+                       manufacturer=manufacturer, serialNumber=serial_number,
+                       orderId=route.order_id or f"{route.agv_id}-0", orderUpdateId=update,
+                       nodes=nodes, edges=edges)
+
+
+@router.get(
+    "/{agv_id}/order",
+    operation_id="get_route_order",
+    response_model=OrderPublic,
+    response_description="The VDA 5050 order (update 0), or update N + 1 with `after_update`.",
+    summary="Read an AGV's route as a VDA 5050 order",
+    description="The AGV's route as the VDA 5050 2.x order first sent for it: "
+    "`orderUpdateId` 0, every node (`sequenceId` 0, 2, 4, …) and edge (1, 3, …) from step "
+    "0, `released` up to the route's `released_until` step now. One `orderId` per route: a "
+    "new route is a new order. `?after_update=N` answers update N + 1 once the base has "
+    "grown since update N: it starts at update N's last released node (the stitching "
+    "node) and lists the nodes and edges from there; `204` if nothing changed. The service "
+    "remembers what each update released; asking again after N answers the same update "
+    "N + 1. `404` if the AGV has no route or update N was never sent.",
+    responses={
+        204: {"description": "Nothing released since update N: no new update."},
+        **problems(404, 422),
+    },
+)
+def get_route_order(
+    agv_id: AgvIdPath,
+    fleet: FleetDep,
+    state: StateDep,
+    after_update: Annotated[int | None, Query(
+        ge=0, description="The last `orderUpdateId` the vehicle has: answer the next one."
+    )] = None,
+    manufacturer: Annotated[str | None, Query(
+        max_length=128, description="VDA 5050 `manufacturer` (default: the service's "
+        "`AGV_VDA_MANUFACTURER`).")] = None,
+    serial_number: Annotated[str | None, Query(
+        alias="serialNumber", max_length=128,
+        description="VDA 5050 `serialNumber` (default: the AGV id).")] = None,
+) -> OrderPublic | Response:
+    maker = state.settings.vda_manufacturer if manufacturer is None else manufacturer
+    serial = agv_id if serial_number is None else serial_number
+    with fleet.lock:
+        route = fleet.routes.get(agv_id)
+        if route is None:
+            raise ApiProblem("not-found",
+                             f"AGV {agv_id!r} has no route on map {fleet.map_id!r}")
+        sent = route.order_updates
+        if after_update is None:
+            if not sent:
+                sent.append(route.released_until)
+            return _order(fleet, route, 0, 0, route.released_until, maker, serial)
+        if after_update >= len(sent):
+            raise ApiProblem(
+                "not-found", f"update {after_update} of the order of AGV {agv_id!r} was "
+                f"never sent (updates sent: {len(sent)})")
+        update = after_update + 1
+        if update < len(sent):  # already sent: the same update again
+            released = sent[update]
+        elif route.released_until > sent[after_update]:
+            released = route.released_until
+            sent.append(released)
+        else:
+            return Response(status_code=status.HTTP_204_NO_CONTENT)
+        first = min(sent[after_update], len(route.steps) - 1)
+        return _order(fleet, route, update, first, released, maker, serial)
