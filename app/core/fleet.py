@@ -195,6 +195,7 @@ class Fleet:
             self.table.add(lane_window)
         route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
         self.routes[agv] = route
+        self.dispatch.release(route)  # the committed route says how far it is released
         route.order_id = f"{agv}-{self.events.last_id + 1}"  # the id of its commit event
         self.events.append("route.committed", route)
         self.dispatch.release_all()
@@ -248,6 +249,7 @@ class Fleet:
                 self.table.add(lane_window)
         route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
         self.routes[agv_id] = route
+        self.dispatch.release(route)
         self.events.append("route.committed", route)
         retimed = self.dispatch.propagate([agv_id])
         self._announce(retimed, skip=agv_id)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, StrictInt, StringConstraints
+from pydantic import Field, Strict, StrictInt, StringConstraints
 
 __all__ = [
     "MAX_ABS_TIME",
@@ -38,6 +38,7 @@ MapId = Annotated[
 
 Time = Annotated[
     float,
+    Strict(),  # a JSON number (an integer too), never `true`/`false` or a numeric string
     Field(ge=-MAX_ABS_TIME, le=MAX_ABS_TIME, allow_inf_nan=False,
           description="Seconds on the map's clock (the client's; Unix seconds by default)."),
 ]

@@ -12,13 +12,16 @@ from app.api.errors import ApiProblem
 from app.api.openapi import problems
 from app.core.reservations import NodeWindow
 from app.schemas import ReservationCreate, ReservationList, ReservationPublic
-from app.schemas.common import Time
+from app.schemas.common import MAX_ABS_TIME
 
 router = APIRouter(prefix="/v1/maps/{map_id}/reservations", tags=["reservations"])
 
 ReservationIdPath = Annotated[str, Path(description="A reservation id (`r-17`).",
                                         min_length=1, max_length=64)]
-QueryTime = Annotated[Time | None, Query(description="Seconds on the map's clock.")]
+# Query strings are text: the lax float of `Time` (no Strict), same bounds.
+QueryTime = Annotated[float | None, Query(ge=-MAX_ABS_TIME, le=MAX_ABS_TIME,
+                                          allow_inf_nan=False,
+                                          description="Seconds on the map's clock.")]
 
 
 @router.get(
