@@ -497,3 +497,33 @@ def uncovered_presence(presence: Iterable[Span], windows: Iterable[Span]) -> lis
                 f"uncovered presence: {where}: not held by {holder} on [{_fmt(a)}, {_fmt(b)}]"
             )
     return out
+
+
+# --------------------------------------------------------------------------- remaining part
+
+
+def check_remaining_kinematics(
+    graph: Any,
+    profile: Profile | Mapping[str, Any],
+    route: Route,
+    first: int,
+    last: int | None = None,
+    start_heading: float | None = None,
+) -> list[str]:
+    """:func:`check_route_kinematics` restricted to the part of a route still to drive:
+    the problems of steps ``first … last − 1`` and of the arcs leaving them (so the arc
+    into ``last`` is checked, ``last``'s departure is not: behind it the route has no
+    finite times), or of every step from ``first`` on when ``last`` is None. Problems of
+    earlier steps (the past: the arc into ``first``, a departure that did not happen as
+    planned) are left out."""
+    prefix = f"{route.get('agv_id', '?')} step "
+    kept: list[str] = []
+    for msg in check_route_kinematics(graph, profile, route, start_heading):
+        if not msg.startswith(prefix):
+            kept.append(msg)  # not about one step (e.g. no steps at all)
+            continue
+        index = int(msg[len(prefix):].split(" ", 1)[0])
+        if index < first or (last is not None and index >= last):
+            continue
+        kept.append(msg)
+    return kept
