@@ -199,14 +199,13 @@ class Dispatcher:
             leave_after[route.delay[0]] = route.delay[1]
         return StepBounds(window_after, lane_after, leave_after), by
 
-    def retime(self, route: Route, fixed_arrival: float | None = None,
-               keep_from: dict[int, float] | None = None) -> bool:
+    def retime(self, route: Route, fixed_arrival: float | None = None) -> bool:
         """Re-time one route from its last reported step; whether anything changed."""
         bounds, by = self.bounds(route)
         r = route.reported
         arrival = route.steps[r].atime if fixed_arrival is None else fixed_arrival
         result = retime_steps(self.model, self.map, route.steps, route.start_heading,
-                              route.start_window_begin, r, arrival, bounds, keep_from)
+                              route.start_window_begin, r, arrival, bounds)
         blocked_from = None if result.blocked is None else result.blocked[1]
         blocked_by: tuple[Wait, ...] = ()
         if result.blocked is not None:
@@ -248,10 +247,10 @@ class Dispatcher:
                 self.table.update(lane.id, start=prev.dtime, end=step.atime)
 
     def propagate(self, seeds: Iterable[str],
-                  first: Mapping[str, tuple[float | None, dict[int, float] | None]]
-                  | None = None) -> list[str]:
-        """Re-time the seed routes, then every route (and pending hold) ordered after a
-        window that moved, transitively. Returns the AGVs whose timetables changed."""
+                  first: Mapping[str, float] | None = None) -> list[str]:
+        """Re-time the seed routes (`first`: a reported arrival per AGV), then every route
+        (and pending hold) ordered after a window that moved, transitively. Returns the AGVs
+        whose timetables changed."""
         pending = dict(first or {})
         queue = deque(seeds)
         queued = set(queue)
@@ -269,8 +268,7 @@ class Dispatcher:
                 continue
             before = {k: (w.start, w.hi) for k in range(len(route.steps))
                       if (w := self.node_window(route, k)) is not None}
-            arrival, keep = pending.pop(agv, (None, None))
-            if not self.retime(route, arrival, keep):
+            if not self.retime(route, pending.pop(agv, None)):
                 continue
             if agv not in changed:
                 changed.append(agv)

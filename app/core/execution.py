@@ -17,7 +17,7 @@ where the vehicle can stop, which becomes a stop.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from app.core.errors import InvalidProfile
@@ -176,20 +176,16 @@ def retime_steps(
     fixed: int,
     fixed_arrival: float,
     bounds: StepBounds,
-    keep_from: Mapping[int, float] | None = None,
 ) -> Retimed:
     """The earliest drivable times for steps after `fixed` (whose arrival is
     `fixed_arrival`; steps before it are passed and keep their times) that are no earlier
-    than now (`keep_from` overrides a step's old departure floor) and meet `bounds`."""
+    than now and meet `bounds`."""
     p = model.profile
     n = len(steps)
     stops = [s.tnode for s in steps]
     stops[-1] = True
     floor_a = [s.atime for s in steps]
     floor_d = [(-INF if s.dtime is None else s.dtime) for s in steps]
-    if keep_from:
-        for k, t in keep_from.items():
-            floor_d[k] = t
     min_dep = [-INF] * n
     for k, t in bounds.leave_after.items():
         min_dep[k] = max(min_dep[k], t)

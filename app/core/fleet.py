@@ -14,7 +14,7 @@ from app.core.budget import PlanningBudget
 from app.core.dispatch import Dispatcher
 from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound
 from app.core.events import EventLog
-from app.core.execution import ExecutionModel
+from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile, format_span
@@ -258,8 +258,6 @@ class Fleet:
 
     def _stop_at_end(self, steps: list[Step], route: Route) -> list[Step]:
         """The steps with the last one made a stop (a cut or re-planned route ends there)."""
-        from app.core.execution import StepBounds, retime_steps
-
         last = steps[-1]
         cut = [*steps[:-1], Step(last.node, last.atime, None, True, last.heading_in, None,
                                  last.arc_in)]
@@ -367,7 +365,7 @@ class Fleet:
             route.reported = k
             retimed: list[str] = []
             if time is not None and abs(float(time) - planned) > TIME_EPS:
-                first = {agv_id: (float(time), None)}
+                first = {agv_id: float(time)}
                 retimed = self.dispatch.propagate([agv_id], first)
             released = self._free_passed(route)
             self.events.append("progress", {"agv_id": agv_id, "node": node,
@@ -470,11 +468,11 @@ class Fleet:
             stop = math.inf if until is None else float(until)
             now = self.map_time
             late = 0.0
-            first: dict[str, tuple[float | None, dict[int, float] | None]] = {}
+            first: dict[str, float] = {}
             if k > route.reported:  # it stopped at a released step it had not reported
                 arrival = max(route.steps[k].atime, now)
                 route.reported = k
-                first[agv_id] = (arrival, None)
+                first[agv_id] = arrival
             dtime = route.steps[k].dtime
             if dtime is not None and math.isfinite(stop):
                 late = max(0.0, stop - dtime)
