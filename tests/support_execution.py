@@ -304,7 +304,8 @@ class RefRoute:
     """One route as the reference takes it. ``steps`` in checker format (node ids,
     headings in degrees); ``reported``: its last reported step, which it reached at
     ``reported_time``; ``delay``: ``(step, until)``, the AGV may not leave that step
-    before ``until`` (inf: a breakdown)."""
+    before ``until`` (inf: a breakdown); ``since``: the step reported before ``reported``,
+    if this is a new report (the steps from it on are then the past the report proves)."""
 
     agv: str
     steps: Sequence[PlainStep]
@@ -312,6 +313,7 @@ class RefRoute:
     reported_time: float
     start_heading: float | None = None
     delay: tuple[int, float] | None = None
+    since: int | None = None
 
 
 @dataclass
@@ -370,7 +372,9 @@ def reference_retime(
     before it has ended. Windows end at the arrival at the step that confirms leaving
     (confirmed) or at ``dtime + c`` (timetable); the goal's never. Arrivals follow by
     arc time ``L / v``. Steps up to the reported one keep their times (the reported
-    one's arrival is ``reported_time``)."""
+    one's arrival is ``reported_time``), except the past a new report proves (``since``):
+    the departure from ``since`` and the steps after it up to the reported one, which are
+    set back from the reported arrival by the arc times."""
     g = as_map(graph)
     p = _instantaneous(profile)
     if mode not in ("confirmed", "timetable"):
@@ -461,6 +465,25 @@ def reference_retime(
                     changed = True
             if d[last] != INF:
                 d[last] = INF
+
+    # The past a new report proves: the AGV left the step reported before as late as the
+    # arc times allow for the reported arrival, passing the steps in between on the way
+    # (waiting only to rotate); its arrival at that earlier step stays.
+    for r in routes:
+        if r.since is None or r.since >= r.reported:
+            continue
+        agv = r.agv
+        a, d = atimes[agv], dtimes[agv]
+        t = a[r.reported]
+        for j in range(r.reported - 1, r.since - 1, -1):
+            dep = t - arc[agv][j + 1]
+            turn = rot[agv][j] if r.steps[j]["tNode"] or j == r.since else 0.0
+            if j == r.since:
+                d[j] = max(dep, a[j] + turn)
+                break
+            d[j] = dep
+            a[j] = dep - turn
+            t = a[j]
 
     stops: dict[str, list[bool]] = {}
     out_d: dict[str, list[float | None]] = {}

@@ -23,21 +23,13 @@ report and delay the driver checks the fleet's table and timetables.
    (support_execution.reference_retime), after every report and delay of such runs.
 6. Minimal repros of the bugs found.
 
-The runs with disruptions up to 0.75 s pass; with longer ones, and on timetable maps, they
-are strict xfails for the bugs below (each passes, or fails only for the bug it names,
-with the others fixed by hand in an experiment outside the repository).
-
-Bugs found in app/ are kept as strict xfails (see each one's reason):
-
-* ORDER: the passing order at a node is taken from the windows' current starts, so a
-  re-timing that moves a window's start to or past the start of the window after it
-  loses that order: the later window is not pushed, both are released, AGVs collide.
-* TIMETABLE_RELEASE: on timetable maps a new route's window may be placed before another
-  route's released, unpassed step, which stays released.
-* BLOCKED_PASS: the step where a blocked route waits is not made a stop, so an early report
-  there moves its next window's start before the window it waits for (the order flips).
-* PAST_DTIMES: a report leaves the departure before it as planned, so the route's
-  timetable is not drivable on the arc just driven (0 s or negative arc times).
+Four bugs these tests found in app/ are fixed, and section 6 keeps their minimal
+repros: the passing order was taken from the windows' current starts (a long delay moved a
+window past the next one, which was not pushed: now each window keeps the place in the
+order it took when added); timetable maps kept a release that a new window placed before
+it had made untrue (now computed afresh there); the step where a blocked route waits
+was not made a stop; a report left the past timetable undrivable (now set back from the
+reported arrival: execution.backfill).
 """
 
 from __future__ import annotations
@@ -49,7 +41,7 @@ from typing import Any
 
 import pytest
 from core_helpers import UNIT_PROFILE, plain_map, plain_profile, plain_route
-from hypothesis import HealthCheck, Phase, given, note, settings
+from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 from test_core_properties import MapSpec, map_specs
 
@@ -92,35 +84,9 @@ PROFILES = {"unit": UNIT_PROFILE, "lorr": LORR_PROFILE}
 #: What the property tests saw (``python -c`` can print it after calling a test).
 STATS: Counter[str] = Counter()
 
-ORDER = (
-    "app bug (ORDER): Dispatcher.before/after order windows by their current start, so when "
-    "re-timing moves a window's start to or past the start of the window after it at its "
-    "node (a delay or late report longer than the window), the later window is not pushed: "
-    "the table holds overlapping windows of two holders, both are released, the AGVs collide"
-)
-TIMETABLE_RELEASE = (
-    "app bug (TIMETABLE_RELEASE): on timetable maps a new route's window is placed before "
-    "another route's released, unpassed step (released steps are marked reserved only on "
-    "confirmed maps), which stays released though a window before it there is not passed"
-)
-BLOCKED_PASS = (
-    "app bug (BLOCKED_PASS): when a route is blocked (a breakdown ahead of it), the step it "
-    "waits at is not made a stop: reported early there it stays a pass-through with dtime = "
-    "atime, so its next window's start (commit) moves back to that arrival, before the "
-    "window it waits for there: the order flips, and after the repair the routes collide"
-)
-PAST_DTIMES = (
-    "app bug (PAST_DTIMES): a report moves only the reported arrival; the departure from the "
-    "step before keeps its planned time, so the route's timetable says the arc just driven "
-    "took 0 s or less (early report) or longer than its arc time (late report)"
-)
-
 EXAMPLES = settings(deadline=None, derandomize=True, max_examples=1000,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.filter_too_much])
-#: Tests kept as strict xfails for a bug: stop at the first failing example, no shrinking.
-FAILING = settings(EXAMPLES, phases=[Phase.generate], report_multiple_bugs=False)
-
 
 def exec_fleet(wmap: WarehouseMap, profile: VehicleProfile, mode: str) -> Fleet:
     return Fleet("exec", wmap, profile, HeuristicCache(),
@@ -188,6 +154,7 @@ class Driver:
             del self.delays[agv]
         if before is not None:
             routes, nodes, lanes = before
+            routes[agv].since = routes[agv].reported
             routes[agv].reported, routes[agv].reported_time = step, time
             if step > (routes[agv].delay or (step, 0.0))[0]:
                 routes[agv].delay = None
@@ -332,8 +299,6 @@ class Driver:
             blocked = ref.blocked_from(agv)
             if r.blocked_from != blocked:
                 self._fail(f"{agv} blocked from {r.blocked_from}, the reference says {blocked}")
-            # (Whether the step it waits at with no end is a stop is BLOCKED_PASS's
-            # business: see test_an_early_report_where_a_blocked_route_waits_keeps_the_order.)
             for k, s in enumerate(r.steps):
                 if blocked is not None and k > blocked:
                     break
@@ -424,14 +389,14 @@ def test_four_corners_deadlock_on_a_timetable_map() -> None:
     assert all(r.reported == 0 for r in fl.routes.values())
 
 
-@pytest.mark.xfail(strict=True, reason=TIMETABLE_RELEASE)
 def test_four_corners_timetable_release_follows_the_order() -> None:
     """api-contract.md "Release": step k is released only when every window ordered before
     the route's own at its node is passed. After the four commits, each one's next step
     has the next AGV's unpassed start window before it, so nobody is released beyond its
     start (or the later routes are refused: "nothing new may be placed before" a released
-    step). The core releases A0, A1 and A2 to their goals at their own commits and keeps
-    them released when the next AGV's start window is put before them."""
+    step). A0, A1 and A2 are released to their goals at their own commits; on this
+    timetable map that release is taken back when the next AGV's start window is put
+    before them (a confirmed map would refuse that window instead)."""
     fl, planned, _ = four_corners("timetable")
     assert planned == AGVS
     assert {a: r.released_until for a, r in fl.routes.items()} == dict.fromkeys(AGVS, 0)
@@ -567,44 +532,37 @@ def assert_safe_and_arrived(fl: Fleet, run: Execution, clearance: float = 0.5) -
 @EXAMPLES
 @given(cases(longest=0.75))
 def test_eager_fleets_on_confirmed_maps(case: Case) -> None:
-    """Disruptions up to 0.75 s, shorter than any confirmed window on these maps (≥ 1 s):
-    a window's start cannot move past the next one's at its node, which ORDER needs, and
-    a breakdown this short rarely meets BLOCKED_PASS (see the next test)."""
+    """Disruptions up to 0.75 s, shorter than any confirmed window on these maps (≥ 1 s)."""
     fl, run = eager_run(case, "confirmed")
     assert_safe_and_arrived(fl, run)
 
 
-@pytest.mark.xfail(strict=True, reason=f"{ORDER}; and {BLOCKED_PASS}")
-@FAILING
+@EXAMPLES
 @given(cases(longest=6.0))
 def test_eager_fleets_on_confirmed_maps_long_disruptions(case: Case) -> None:
+    """Delays and hesitations up to 6 s: windows move past the next ones at their nodes,
+    which must be pushed on, keeping the order."""
     fl, run = eager_run(case, "confirmed")
     assert_safe_and_arrived(fl, run)
 
 
-@pytest.mark.xfail(strict=True, reason=f"{TIMETABLE_RELEASE}; and {ORDER}")
-@FAILING
+@EXAMPLES
 @given(cases(longest=0.75))
 def test_eager_fleets_on_timetable_maps(case: Case) -> None:
     """The guarantee is promised on confirmed maps only, but release is computed on
     timetable maps too, and an AGV that keeps to it is one report behind the one before
-    it, which §4's windows should make enough (clearance 0.5). It is not: with the core's
-    ``released_until`` an AGV enters a node a later-planned AGV still stands on
-    (TIMETABLE_RELEASE; e.g. V0 1 → 2 released at its commit, V1 planned from 2 after it
-    and leaving 0.25 s late: V0 arrives at 2 at t = 1 with V1 0.75 m away), a physical
-    collision no clearance covers (1.0 fails as well); and release waits make late
-    reports of a second or more (ORDER)."""
+    it, which §4's windows make enough (clearance 0.5). (A timetable map may place a new
+    route before a released step, e.g. V0 1 → 2 released at its commit and V1 planned from
+    2 after it: V0's release then shrinks back until V1 has left 2.)"""
     fl, run = eager_run(case, "timetable")
     assert conflicts(fl, run, 0.5, standing=-INF) == []
 
 
-@pytest.mark.xfail(strict=True, reason=f"{ORDER}; and {BLOCKED_PASS}")
-@FAILING
+@EXAMPLES
 @given(cases(longest=0.75))
 def test_eager_fleets_on_timetable_maps_by_the_contracts_release(case: Case) -> None:
     """As above, released by the contract's rule (computed from the passing order) as
-    well as the core's ``released_until``: no conflict at clearance 0.5 (with ORDER and
-    BLOCKED_PASS fixed by hand in an experiment, none in these examples; deadlocks are
+    well as the core's ``released_until``: no conflict at clearance 0.5 (deadlocks are
     allowed, as the four corners show)."""
     fl, run = eager_run(case, "timetable", strict_release=True)
     assert conflicts(fl, run, 0.5, standing=-INF) == []
@@ -643,24 +601,22 @@ def test_retiming_equals_the_reference_propagation(case: Case) -> None:
     assert not run.deadlocked
 
 
-@pytest.mark.xfail(strict=True, reason=f"{ORDER}; and {BLOCKED_PASS}")
-@FAILING
+@EXAMPLES
 @given(cases(longest=0.75))
 def test_retiming_equals_the_reference_propagation_on_timetable_maps(case: Case) -> None:
     """The same on timetable maps (lanes ordered too), released by the contract's rule;
-    deadlocks allowed. Passes with ORDER and BLOCKED_PASS fixed by hand."""
+    deadlocks allowed."""
     eager_run(case, "timetable", reference=True, strict_release=True)
 
 
-@pytest.mark.xfail(strict=True, reason=f"{ORDER}; and {BLOCKED_PASS}")
-@FAILING
+@EXAMPLES
 @given(cases(longest=6.0))
 def test_retiming_equals_the_reference_propagation_long_disruptions(case: Case) -> None:
     _fl, run = eager_run(case, "confirmed", reference=True)
     assert not run.deadlocked
 
 
-# ========================================================== minimal repros of the bugs
+# ================================================ 6. minimal repros of the bugs fixed
 
 
 def _leader_and_follower() -> Fleet:
@@ -679,7 +635,6 @@ def windows_at(fl: Fleet, node: Any) -> list[tuple[str, float, float]]:
                   for w in fl.table.node_windows(node=fl.map.index(node)))
 
 
-@pytest.mark.xfail(strict=True, reason=ORDER)
 def test_a_long_delay_keeps_the_order() -> None:
     fl = _leader_and_follower()
     fl.delay("X", None, 5.0)  # X cannot leave its start before t = 5
@@ -719,25 +674,23 @@ def _corridor_with_a_breakdown() -> Fleet:
     return fl
 
 
-@pytest.mark.xfail(strict=True, reason=BLOCKED_PASS)
 def test_an_early_report_where_a_blocked_route_waits_keeps_the_order() -> None:
     fl = _corridor_with_a_breakdown()
     fl.report("Y", 2, time=1.0, step=1)  # it left 1 at 0, eagerly: 3 s early
-    # Y waits at 2 with no end: a stop there, its window at 3 still after X's. The core
-    # keeps 2 a pass-through at 1.0, so Y's window at 3 starts at 1.0, before X's at 2.
+    # Y waits at 2 with no end: a stop there, its window at 3 still after X's (as a
+    # pass-through at 1.0, its window at 3 would start at 1.0, before X's at 2).
     assert fl.routes["Y"].steps[1].tnode
     assert [h for h, _, _ in sorted(windows_at(fl, 3), key=lambda w: w[1])] == ["X", "Y"]
 
 
-@pytest.mark.xfail(strict=True, reason=f"{BLOCKED_PASS}; and then {ORDER}")
 def test_an_early_report_where_a_blocked_route_waits_then_the_repair() -> None:
     fl = _corridor_with_a_breakdown()
     fl.report("Y", 2, time=1.0, step=1)
     fl.delay("X", None, 5.0)  # repaired: X leaves 9 at 5
-    # X passes 4 and 3 first, then Y. The core: Y before X at 3 and both holding 4 on
-    # [5, 7], both released to their goals: a head-on meeting on the lane 3–4.
+    # X passes 4 and 3 first, then Y (not Y before X at 3, both holding 4 on [5, 7] and
+    # released to their goals: a head-on meeting on the lane 3–4). Y left 1 at 0.
     assert windows_at(fl, 4) == [("X", 5.0, 7.0), ("Y", 9.0, 11.0)]
-    assert steps_of(fl, "Y") == [(1, 0.0, 3.0), (2, 1.0, 8.0), (3, 9.0, 9.0), (4, 10.0, 10.0),
+    assert steps_of(fl, "Y") == [(1, 0.0, 0.0), (2, 1.0, 8.0), (3, 9.0, 9.0), (4, 10.0, 10.0),
                                  (5, 11.0, None)]
 
 
@@ -763,21 +716,21 @@ def test_an_early_report_moves_only_its_own_arrival() -> None:
     assert fl.routes["Y"].steps[1].tnode
 
 
-@pytest.mark.xfail(strict=True, reason=PAST_DTIMES)
 def test_an_early_report_keeps_the_whole_timetable_drivable() -> None:
     fl = _held_up()
     fl.report("Y", 2, time=1.0, step=1)  # it left 1 at 0, not at 2.5
-    # The core says: left 1 at 2.5, arrived at 2 at 1.0 (an arc of −1.5 s).
+    # Not: left 1 at 2.5 as planned, arrived at 2 at 1.0 (an arc of −1.5 s).
+    assert steps_of(fl, "Y")[0] == (1, 0.0, 0.0)
     assert check_route_kinematics(plain_map(fl.map), plain_profile(fl.profile),
                                   plain_route(fl.map, fl.routes["Y"])) == []
 
 
-@pytest.mark.xfail(strict=True, reason=PAST_DTIMES)
 def test_a_late_report_keeps_the_whole_timetable_drivable() -> None:
     fl = _leader_and_follower()
     fl.report("X", 2, time=1.0, step=1)
     fl.report("X", 3, time=2.0, step=2)
     fl.report("Y", 2, time=3.5, step=1)  # half a second late: it left 5 at 2.5, not 2
-    # The core says: left 5 at 2, arrived at 2 at 3.5 (1.5 s for a 1 s arc).
+    # Not: left 5 at 2 as planned, arrived at 2 at 3.5 (1.5 s for a 1 s arc).
+    assert steps_of(fl, "Y")[0] == (5, 0.0, 2.5)
     assert check_route_kinematics(plain_map(fl.map), plain_profile(fl.profile),
                                   plain_route(fl.map, fl.routes["Y"])) == []

@@ -53,6 +53,11 @@ class Wait:
         return out
 
 
+def _order(window: NodeWindow | LaneWindow) -> float:
+    assert window.order is not None  # the table places every window it holds
+    return window.order
+
+
 def _wait_for(window: NodeWindow) -> Wait:
     if window.kind == "hold":
         return Wait(window.node, None, None, window.id)
@@ -73,23 +78,22 @@ class Dispatcher:
 
     # -- the order at one node --------------------------------------------------------------
     def before(self, window: NodeWindow) -> list[NodeWindow]:
-        """Windows of other holders ordered before this one at its node (an idle AGV that
-        stands on it while this window is open counts as before, whatever its start: it
-        is there)."""
-        out = []
-        for w in self.table.node_windows(node=window.node):
-            if w.holder == window.holder:
-                continue
-            if w.start < window.start - TIME_EPS or (
-                w.kind == "idle" and w.start < window.end - TIME_EPS
-            ):
-                out.append(w)
-        return out
+        """Windows of other holders ordered before this one at its node: by the order they
+        took when added, never by their current times (a re-timing may move a window past
+        the next one before it pushes that one on). An idle AGV that stands on the node
+        while this window is open counts as before, wherever it was added: it is there."""
+        assert window.order is not None
+        return [w for w in self.table.node_windows(node=window.node)
+                if w.holder != window.holder and (
+                    _order(w) < window.order
+                    or (w.kind == "idle" and w.start < window.end - TIME_EPS))]
 
     def after(self, window: NodeWindow) -> list[NodeWindow]:
+        assert window.order is not None
         return [w for w in self.table.node_windows(node=window.node)
-                if w.holder != window.holder and w is not window and (
-                    w.start >= window.start - TIME_EPS
+                if w.holder != window.holder and (
+                    (_order(w) > window.order and not (
+                        w.kind == "idle" and w.start < window.end - TIME_EPS))
                     or (window.kind == "idle" and w.end > window.start + TIME_EPS))]
 
     def passed(self, window: NodeWindow) -> bool:
@@ -101,8 +105,9 @@ class Dispatcher:
 
     def lanes_before(self, lane: LaneWindow) -> list[LaneWindow]:
         """Traversals of the lane the other way that started before this one."""
+        assert lane.order is not None
         return [w for w in self.table.lane_windows_from(lane.lane, -INF, lane.holder)
-                if w.direction != lane.direction and w.start < lane.start - TIME_EPS]
+                if w.direction != lane.direction and _order(w) < lane.order]
 
     # -- windows of a route -----------------------------------------------------------------
     def node_window(self, route: Route, k: int) -> NodeWindow | None:
@@ -127,7 +132,10 @@ class Dispatcher:
         limit = min(last, route.reported + self.model.release_horizon)
         while limit < last and not self.model.can_stop_at(self.map, steps, stops, limit):
             limit += 1  # the vehicle must be able to stop at its last released step
-        k = max(route.released_until, route.reported)
+        # Confirmed maps reserve what they released, so it stays released; timetable maps
+        # plan by the clock (v1) and may place a new window before a released step: there
+        # the release is the order's view, computed afresh, and may shrink.
+        k = max(route.released_until, route.reported) if self.model.confirmed else route.reported
         waits: list[Wait] = []
         while k < last:
             nxt = k + 1
@@ -141,7 +149,7 @@ class Dispatcher:
         grew = k > route.released_until
         route.released_until = k
         route.waiting_for = [] if k == last else waits
-        if self.model.confirmed:
+        if self.model.confirmed:  # released steps are reserved: nothing new before them
             for i in range(k + 1):
                 w = self.node_window(route, i)
                 if w is not None and not w.released:

@@ -25,7 +25,7 @@ from app.core.graph import WarehouseMap
 from app.core.kinematics import TIME_EPS, VehicleProfile, turn_angle
 from app.core.route import Step
 
-__all__ = ["MODES", "ExecutionModel", "Retimed", "StepBounds", "retime_steps"]
+__all__ = ["MODES", "ExecutionModel", "Retimed", "StepBounds", "backfill", "retime_steps"]
 
 MODES = ("timetable", "confirmed")
 INF = math.inf
@@ -226,13 +226,58 @@ def retime_steps(
         k, need = violation
         wait = next((j for j in range(k - 1, fixed - 1, -1)
                      if model.can_stop_at(wmap, steps, stops, j)), None)
-        if need == INF or wait is None:
-            return _result(steps, stops, atimes, dtimes, (k, fixed if wait is None else wait))
+        if wait is None:
+            return _result(steps, stops, atimes, dtimes, (k, fixed))
+        if need == INF:
+            if not stops[wait]:
+                stops[wait] = True  # it waits there with no end: a stop, and
+                continue  # its departure no earlier than planned (the next start stays)
+            return _result(steps, stops, atimes, dtimes, (k, wait))
         if not stops[wait]:
             stops[wait] = True  # times change; the next round measures the need again
         else:
             min_dep[wait] = dtimes[wait] + need
     raise AssertionError("re-timing did not settle")  # pragma: no cover
+
+
+def backfill(model: ExecutionModel, wmap: WarehouseMap, steps: Sequence[Step],
+             start_heading: float | None, since: int, reached: int) -> list[Step]:
+    """The past as a report proves it: the vehicle reported step `since`, then arrived at
+    step `reached` at that step's (new) arrival, so it left `since` and passed the steps
+    between as late as the kinematics allow for that arrival, not as planned (else the
+    timetable would say an arc took 0 s, or longer than it takes). The arrival at `since`
+    is a fact and stays; a departure that would come before it (reports that the
+    kinematics cannot explain) is clamped to it."""
+    p = model.profile
+    out = list(steps)
+    t = out[reached].atime
+    for j in range(reached - 1, since - 1, -1):
+        s, nxt = out[j], out[j + 1]
+        arc = nxt.arc_in
+        length = wmap.arcs[arc].length if arc is not None else 0.0
+        travel = p.arc_time(length, s.tnode, nxt.tnode)
+        if travel is None:
+            travel = p.arc_time(length, True, True) or 0.0
+        depart = t - travel
+        if j == since:
+            if not s.tnode and depart > s.atime + TIME_EPS:
+                # It did not pass at speed but waited there: it left from a stop.
+                travel = p.arc_time(length, True, nxt.tnode) or travel
+                depart = t - travel
+                s = Step(s.node, s.atime, s.dtime, True, s.heading_in, s.heading_out,
+                         s.arc_in)
+            least = s.atime + (_rotation(p, s, start_heading, j == 0) if s.tnode else 0.0)
+            out[j] = _timed(s, s.atime, max(depart, least))
+            break
+        dwell = _rotation(p, s, start_heading, j == 0) if s.tnode else 0.0
+        out[j] = _timed(s, depart - dwell, depart)
+        t = depart - dwell
+    return out
+
+
+def _timed(s: Step, atime: float, dtime: float) -> Step:
+    return Step(s.node, _clean(atime), _clean(dtime), s.tnode or dtime > atime + TIME_EPS,
+                s.heading_in, s.heading_out, s.arc_in)
 
 
 def _first_violation(

@@ -14,7 +14,7 @@ from app.core.budget import PlanningBudget
 from app.core.dispatch import Dispatcher
 from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound
 from app.core.events import EventLog
-from app.core.execution import ExecutionModel, StepBounds, retime_steps
+from app.core.execution import ExecutionModel, StepBounds, backfill, retime_steps
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile, format_span
@@ -362,11 +362,17 @@ class Fleet:
                 self._advance_clock(float(time))
             if route.delay is not None and k > route.delay[0]:
                 route.delay = None  # it left the node it was delayed at
-            route.reported = k
+            since, route.reported = route.reported, k
             retimed: list[str] = []
             if time is not None and abs(float(time) - planned) > TIME_EPS:
                 first = {agv_id: float(time)}
                 retimed = self.dispatch.propagate([agv_id], first)
+            if time is not None:
+                past = backfill(self.execution, self.map, route.steps, route.start_heading,
+                                since, k)
+                if past != route.steps:
+                    route.steps = past
+                    self.dispatch.rewrite_windows(route)
             released = self._free_passed(route)
             self.events.append("progress", {"agv_id": agv_id, "node": node,
                                             "time": time, "step": k,

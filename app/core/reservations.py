@@ -44,6 +44,9 @@ class NodeWindow:
     released: bool = False
     #: Its route has no finite timetable here (behind a breakdown): it holds with no end.
     blocked: bool = False
+    #: Its place in the node's passing order, fixed when it is added (§7: re-timing moves
+    #: windows, never reorders them). Set by the table.
+    order: float | None = None
 
     @property
     def lo(self) -> float:
@@ -65,6 +68,8 @@ class LaneWindow:
     start: float  # departure from the arc's tail
     end: float  # arrival at its head
     step: int  # index of the route step the lane leaves from
+    #: Its place in the lane's order of traversals, fixed when it is added.
+    order: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,6 +105,46 @@ def _start_key(window: NodeWindow | LaneWindow) -> float:
     return window.start
 
 
+def _place(bucket: SortedKeyList, window: NodeWindow | LaneWindow) -> None:
+    """Give a new window its place in the order of its node or lane: where its start falls
+    among the others (once re-timing has settled, starts and order agree), as a number
+    between its neighbours' orders (its own start when that fits, so orders stay close to
+    times)."""
+    i = bucket.bisect_key_right(window.start)
+    lo, hi = _neighbours(bucket, i)
+    if lo < window.start < hi or (window.start == -INF and i == 0 and hi > -INF):
+        window.order = window.start
+        return
+    if lo < hi and _between(lo, hi) is None:
+        # No float left between the two: number the whole order again, keeping it.
+        for n, w in enumerate(sorted(bucket, key=_order_key)):
+            w.order = float(n)
+        lo, hi = _neighbours(bucket, i)
+    order = _between(lo, hi) if lo < hi else None
+    window.order = window.start if order is None else order
+
+
+def _neighbours(bucket: SortedKeyList, i: int) -> tuple[float, float]:
+    lo = _order_key(bucket[i - 1]) if i > 0 else -INF
+    hi = _order_key(bucket[i]) if i < len(bucket) else INF
+    return lo, hi
+
+
+def _between(lo: float, hi: float) -> float | None:
+    if lo == -INF:
+        x = hi - 1.0 if hi < INF else 0.0
+    elif hi == INF:
+        x = lo + 1.0
+    else:
+        x = lo + (hi - lo) / 2
+    return x if lo < x < hi else None
+
+
+def _order_key(window: NodeWindow | LaneWindow) -> float:
+    assert window.order is not None
+    return window.order
+
+
 class ReservationTable:
     """Node and lane windows of one map. Not thread-safe by itself: the fleet's lock guards it."""
 
@@ -123,14 +168,20 @@ class ReservationTable:
         self._by_id[window.id] = window
         self._by_holder.setdefault(window.holder, set()).add(window.id)
         if isinstance(window, NodeWindow):
-            self._nodes.setdefault(window.node, SortedKeyList(key=_start_key)).add(window)
+            bucket = self._nodes.setdefault(window.node, SortedKeyList(key=_start_key))
+            if window.order is None:
+                _place(bucket, window)
+            bucket.add(window)
             counts = self._holder_nodes.setdefault(window.holder, {})
             counts[window.node] = counts.get(window.node, 0) + 1
             self._safe_cache.pop(window.node, None)
             if window.hi == INF:
                 self._endless[window.id] = window
         else:
-            self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key)).add(window)
+            lanes = self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key))
+            if window.order is None:
+                _place(lanes, window)
+            lanes.add(window)
             longest = self._lane_longest.get(window.lane, 0.0)
             self._lane_longest[window.lane] = max(longest, window.end - window.start)
 
