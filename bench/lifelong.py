@@ -330,10 +330,27 @@ class Run:
             rb.errand = 0
             self.reveal()
 
+    def taken_cells(self, rb: Robot) -> set[int]:
+        """Where the other robots stand or are bound: a route there would be refused (a
+        robot at its goal holds it until it leaves), so a task there waits."""
+        out: set[int] = set()
+        for other in self.robots:
+            if other is rb:
+                continue
+            out.add(other.node)
+            if other.en_route and other.route is not None:
+                out.add(int(other.route["steps"][-1]["node"]))
+        return out
+
     def assign(self, rb: Robot) -> None:
         if not self.pool:
             return
         choices = [k for k in self.pool if k != rb.avoid] or self.pool
+        if self.args.scheduler == "free-goals":
+            taken = self.taken_cells(rb)
+            choices = [k for k in choices if self.inst.tasks[k][0] not in taken]
+            if not choices:
+                return
         best = min(choices, key=lambda k: self.dist(rb.node, self.inst.tasks[k][0]))
         self.pool.remove(best)
         rb.task, rb.errand, rb.refusals, rb.avoid = best, 0, 0, None
@@ -373,7 +390,9 @@ class Run:
                 if len(route["steps"]) == 1:       # already at the errand
                     self.stats["errands_in_place"] += 1
                     self.goal_reached(rb, t)
-                    rb.retry_tick = t + 1
+                    # LoRR checks errands after each action: one in place costs a wait
+                    # action (agentCounter ticks) before the robot's next task.
+                    rb.retry_tick = t + self.per_s
                     continue
                 rb.free_tick = t + self.rotation_ticks(rb)
             elif r.status_code in (409, 503):
@@ -517,6 +536,7 @@ class Run:
         return {
             "instance": str(self.inst.path), "ticks": self.args.ticks,
             "ticks_run": self.ticks_run, "sim_seconds": sim_s, "mode": self.mode,
+            "scheduler": self.args.scheduler,
             "robots": len(self.robots), "clearance": self.clearance,
             "server": self.args.url or str((self.args.server_dir or ROOT).resolve()),
             "check_clearance": self.args.check_clearance,
@@ -610,6 +630,12 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--instance", required=True, type=Path)
     parser.add_argument("--ticks", type=int, required=True)
+    parser.add_argument("--scheduler", choices=("free-goals", "nearest"),
+                        default="nearest",
+                        help="task choice of a free robot: the nearest revealed task "
+                        "(nearest), or the nearest whose errand no other robot stands on "
+                        "or is bound for (free-goals: a route there would be refused "
+                        "while that robot holds it; it leaves robots idle longer)")
     parser.add_argument("--mode", choices=("confirmed", "timetable"), default="confirmed")
     parser.add_argument("--seed", type=int, default=None,
                         help="delay generator seed (default: delayConfig's seed)")

@@ -76,7 +76,8 @@ def test_holds(client: TestClient) -> None:
     assert r.headers["location"] == f"{RES}/{hold['id']}"
     assert hold | {"id": None} == {"id": None, "kind": "hold", "node": 20,
                                    "agv_id": "forklift-3", "atime": None, "dtime": None,
-                                   "tNode": None, "start": 10.0, "end": 25.0}
+                                   "tNode": None, "start": 10.0, "end": 25.0,
+                                   "state": "active", "waiting_for": []}
     assert client.get(f"{RES}/{hold['id']}").json() == hold
     # Exactly [start, end]: one that only touches is fine, one that overlaps is not.
     assert client.post(RES, json={"agv_id": "crew", "node": 20, "start": 25.0,

@@ -143,7 +143,9 @@ def test_page_requests_draws_animates_and_updates_live(server: str, browser: Any
     assert "Route committed for W1" in result and "1 → 64" in result
 
     # The route is drawn, the AGV listed, and the Gantt chart has its bars.
-    page.wait_for_selector('#layer-routes g.route[data-agv="W1"] path.route-line')
+    # (Attached, not "visible": the released part may be a straight line, an empty box.)
+    page.wait_for_selector('#layer-routes g.route[data-agv="W1"] path.route-line',
+                           state="attached")
     page.wait_for_function("Number(document.querySelector('#gantt-svg').dataset.bars) > 0")
     assert page.locator("#gantt-svg rect.g-bar").count() >= 5
     assert page.locator('#routes .agv-row[data-agv="W1"]').count() == 1
@@ -373,3 +375,57 @@ def test_redraw_after_an_event_under_100ms_on_the_warehouse_map(server: str,
     assert max(times) < 100, report
     ctx.close()
     api.close()
+
+
+# -- execution on a confirmed map ---------------------------------------------------------------
+def test_page_shows_release_waits_blocks_and_reports_delays(server: str, browser: Any) -> None:
+    """README tour step 5's scene: the released part of a route apart from its horizon, who
+    waits for whom, a pending hold; a breakdown reported with the row's buttons blocks the
+    AGV behind, the repair unblocks it."""
+    base = f"{server}/v1/maps/hall-web"
+    httpx.post(f"{server}/v1/maps", json={"id": "hall-web", "grid": {"rows": 8, "cols": 8},
+                                          "execution": "confirmed"}).raise_for_status()
+    for agv, start, goal in (("A", 11, 16), ("B", 9, 14)):
+        httpx.post(f"{base}/routes", json={"agv_id": agv, "start": start, "goal": goal,
+                                           "start_time": 0, "start_heading": "E"}
+                   ).raise_for_status()
+    ctx, page, console = open_page(browser, f"{server}/#map=hall-web")
+    wait_ready(page)
+    row_a = page.locator('#routes .agv-row[data-agv="A"]')
+    row_b = page.locator('#routes .agv-row[data-agv="B"]')
+    # A is released up to step 3 of 5: its horizon is drawn apart. B waits for A at 11.
+    page.wait_for_selector('#layer-routes g.route[data-agv="A"] path.route-horizon',
+                           state="attached")  # a straight line: an empty box
+    assert "released to step 3 of 5" in row_a.inner_text()
+    assert "waits for A at node 11" in row_b.locator(".tag--wait").inner_text()
+    assert page.locator('#layer-routes g.route[data-agv="B"] path.route-wait').count() == 1
+
+    # A pending hold behind both, drawn as pending.
+    httpx.post(f"{base}/reservations", json={"agv_id": "crew", "node": 12, "start": 30,
+                                             "end": 40}).raise_for_status()
+    page.wait_for_selector("#layer-holds rect.hold-mark.pending", state="attached")
+
+    # A reaches 12 (its report, through the row's Progress), then breaks down there.
+    set_time(page, 1.25)
+    row_a.locator('[data-act="progress"]').click()
+    row_a.locator('select[data-role="progress-node"]').select_option("1")
+    row_a.locator('[data-act="progress-node"]').click()
+    page.wait_for_selector("#toast:not([hidden])")
+    assert httpx.get(f"{base}/routes/A").json()["reported"] == 1
+    row_a.locator('[data-act="delay"]').click()
+    row_a.locator('[data-act="breakdown"]').click()
+    page.wait_for_selector('#routes .agv-row[data-agv="B"] .tag--blocked')
+    assert row_a.locator(".tag--blocked").count() == 1
+    assert page.locator('#layer-routes g.route[data-agv="B"] circle.route-blocked').count() == 1
+    assert httpx.get(f"{base}/routes/B").json()["blocked"]["by"] == {"node": 12,
+                                                                   "agv_id": "A"}
+    page.screenshot(path=str(ARTIFACTS / "web-breakdown.png"))
+
+    # Repaired at the slider's time: nobody is blocked any more.
+    set_time(page, 20.0)
+    row_a.locator('[data-act="delay"]').click()
+    row_a.locator('[data-act="repaired"]').click()
+    page.wait_for_selector('#routes .agv-row[data-agv="B"] .tag--blocked', state="detached")
+    assert httpx.get(f"{base}/routes/B").json()["blocked"] is None
+    assert console.errors == [], console.errors
+    ctx.close()

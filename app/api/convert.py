@@ -121,7 +121,11 @@ def wait_public(fleet: Fleet, wait: Wait) -> WaitPublic:
 
 
 def reservation_public(fleet: Fleet, window: NodeWindow) -> ReservationPublic:
+    hold = window.kind == "hold"
+    waits = fleet.hold_waits(window) if hold else []
     return ReservationPublic(
+        state=("pending" if waits else "active") if hold else None,
+        waiting_for=[wait_public(fleet, w) for w in waits] if hold else None,
         id=window.id,
         kind=window.kind,
         node=fleet.map.node_ids[window.node],

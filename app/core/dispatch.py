@@ -169,6 +169,11 @@ class Dispatcher:
                     for b in self.lanes_before(lane)]
         return out
 
+    def hold_waits(self, hold: NodeWindow) -> list[Wait]:
+        """What a hold waits for before it comes into force: the unpassed windows before it
+        (empty: it is active)."""
+        return [_wait_for(b) for b in self.before(hold) if not self.passed(b)]
+
     def release_all(self) -> None:
         for route in self.routes.values():
             if self.release(route):
@@ -178,7 +183,7 @@ class Dispatcher:
         for w in list(self.table.node_windows()):
             if w.kind != "hold":
                 continue
-            pending = any(not self.passed(b) for b in self.before(w))
+            pending = bool(self.hold_waits(w))
             was = self.hold_pending.get(w.id)
             self.hold_pending[w.id] = pending
             if was and not pending:
@@ -308,9 +313,12 @@ class Dispatcher:
             for nxt in self.after(w):
                 if nxt.kind == "route":
                     out.append(nxt.holder)
-                elif nxt.kind == "hold" and nxt.start > self.clock() + TIME_EPS:
-                    bound = max((b.hi for b in self.before(nxt)), default=-INF)
-                    if bound > nxt.start + TIME_EPS:
+                elif nxt.kind == "hold":
+                    bound = max((b.hi for b in self.before(nxt) if not self.passed(b)),
+                                default=-INF)
+                    # Behind a window with no end (a breakdown) it has no known start:
+                    # it stays where it is, pending, until that window gets times again.
+                    if nxt.start + TIME_EPS < bound < INF:
                         length = nxt.end - nxt.start
                         self.table.update(nxt.id, start=bound, end=bound + length)
                         stack.append(nxt)

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from app.core.budget import PlanningBudget
-from app.core.dispatch import Dispatcher
+from app.core.dispatch import Dispatcher, Wait
 from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, backfill, retime_steps
@@ -607,6 +607,12 @@ class Fleet:
             return window
 
     # -- queries -------------------------------------------------------------------------------
+    def hold_waits(self, window: NodeWindow) -> list[Wait]:
+        """A hold's `waiting_for`: empty once it is in force (active), else the windows
+        before it at its node not yet passed (pending)."""
+        with self.lock:
+            return self.dispatch.hold_waits(window) if window.kind == "hold" else []
+
     def windows(self, node: NodeId | None = None, agv_id: str | None = None,
                 start: float | None = None, end: float | None = None) -> list[NodeWindow]:
         index = None if node is None else self.map.index(node)

@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    model_serializer,
+)
 
 from app.schemas.common import AgvId, NodeId, Time
+from app.schemas.routes import WaitPublic
 
 __all__ = ["ReservationCreate", "ReservationList", "ReservationPublic"]
 
@@ -31,7 +38,10 @@ class ReservationPublic(BaseModel):
         json_schema_extra={
             "examples": [
                 {"id": "r-17", "kind": "route", "node": 4, "agv_id": "AGV1", "atime": 3.0,
-                 "dtime": 3.0, "tNode": False, "start": 2.5, "end": 3.5}
+                 "dtime": 3.0, "tNode": False, "start": 2.5, "end": 3.5},
+                {"id": "r-18", "kind": "hold", "node": 14, "agv_id": "maintenance",
+                 "atime": None, "dtime": None, "tNode": None, "start": 30.0, "end": 90.0,
+                 "state": "pending", "waiting_for": [{"node": 14, "agv_id": "AGV1"}]},
             ]
         }
     )
@@ -45,6 +55,21 @@ class ReservationPublic(BaseModel):
     tNode: bool | None = Field(description="Routes only: stopped there.")
     start: float | None = Field(description="Held from (clearance included); null: always.")
     end: float | None = Field(description="Held until; null: no end.")
+    state: Literal["pending", "active"] | None = Field(
+        None, description="Holds only: `pending` while windows ordered before it at its "
+        "node are not yet passed (it then moves along with them, keeping its length), "
+        "`active` once it is in force (`hold.active`). Null for route and idle windows.")
+    waiting_for: list[WaitPublic] | None = Field(
+        None, description="Holds only: what a pending hold waits for (empty when active).")
+
+    @model_serializer(mode="wrap")
+    def _hold_fields_on_holds(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # Route and idle windows keep v1's shape: no `state`/`waiting_for` keys at all.
+        out: dict[str, Any] = handler(self)
+        if self.kind != "hold":
+            out.pop("state", None)
+            out.pop("waiting_for", None)
+        return out
 
 
 class ReservationList(BaseModel):

@@ -21,7 +21,8 @@
   const SVGNS = 'http://www.w3.org/2000/svg';
   const KEY_STORE = 'agv-planner.api-key';
   const EVENT_TYPES = ['route.committed', 'route.released', 'progress', 'hold.added',
-    'hold.removed', 'agv.idle', 'agv.removed', 'reset'];
+    'hold.removed', 'agv.idle', 'agv.removed', 'reset',
+    'route.retimed', 'route.advanced', 'route.blocked', 'hold.active'];
   const HEADINGS = { E: 0, N: 90, W: 180, S: 270 };
   const esc = (v) => String(v).replace(/[&<>"']/g, (c) => (
     { '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;', "'": '&#39;' }[c]));
@@ -143,6 +144,7 @@
     selNode: null, // node key (String(id))
     selAgv: null,
     progressOpen: null,
+    delayOpen: null,
     preview: null, // a dry-run route
     pick: null, // 'start' | 'goal'
     es: null,
@@ -442,7 +444,7 @@
     closeEvents();
     S.mapId = id;
     S.routes = new Map(); S.windows.clear(); S.selNode = null; S.selAgv = null;
-    S.preview = null; S.progressOpen = null; S.lastEventId = null;
+    S.preview = null; S.progressOpen = null; S.delayOpen = null; S.lastEventId = null;
     if (!id) { showEmpty('The service holds no maps yet: POST /v1/maps adds one.'); return; }
     history.replaceState(null, '', `#map=${enc(id)}`);
     $('#map-select').value = id;
@@ -721,7 +723,9 @@
       if (!p) continue;
       const s = U * 0.36;
       const now = isNow(w, S.time) ? ' now' : '';
-      out.push(`<rect class="hold-mark${now}" data-hold="${esc(w.id)}" x="${r3(p[0] - s)}" y="${r3(p[1] - s)}" width="${r3(2 * s)}" height="${r3(2 * s)}" rx="${r3(U * 0.06)}" stroke-width="${r3(U * 0.05)}"><title>hold by ${esc(w.agv_id)} at node ${esc(w.node)}: ${esc(fmtStart(w.start))} – ${esc(fmtT(w.end))}</title></rect>`);
+      const pend = w.state === 'pending' ? ' pending' : '';
+      const waits = pend && (w.waiting_for || []).length ? `; pending, waits for ${(w.waiting_for || []).map(waitText).join(', ')}` : '';
+      out.push(`<rect class="hold-mark${now}${pend}" data-hold="${esc(w.id)}" x="${r3(p[0] - s)}" y="${r3(p[1] - s)}" width="${r3(2 * s)}" height="${r3(2 * s)}" rx="${r3(U * 0.06)}" stroke-width="${r3(U * 0.05)}"><title>hold by ${esc(w.agv_id)} at node ${esc(w.node)}: ${esc(fmtStart(w.start))} – ${esc(fmtT(w.end))}${esc(waits)}</title></rect>`);
     }
     for (const w of S.idx.idle.values()) {
       const p = nodeXY(w.node);
@@ -737,9 +741,9 @@
 
   /** The route as a polyline, shifted sideways by `off` (map units) so that routes sharing a
    *  lane stay apart; corners are mitred. */
-  function routePathD(rt, off = 0) {
+  function routePathD(rt, off = 0, from = 0, to = Infinity) {
     const pts = [];
-    for (const s of rt.steps || []) {
+    for (const s of (rt.steps || []).slice(from, to === Infinity ? undefined : to + 1)) {
       const p = nodeXY(s.node);
       if (p && !(pts.length && pts[pts.length - 1][0] === p[0] && pts[pts.length - 1][1] === p[1])) pts.push(p);
     }
@@ -775,15 +779,45 @@
   function routeMarkup(rt, sel) {
     const U = S.geo.U;
     const col = agvColour(rt.agv_id);
-    const d = routePathD(rt, ((agvSlot(rt.agv_id) % 5) - 2) * U * 0.075);
+    const off = ((agvSlot(rt.agv_id) % 5) - 2) * U * 0.075;
     const steps = rt.steps || [];
     const a = steps.length ? nodeXY(steps[0].node) : null;
     const b = steps.length ? nodeXY(steps[steps.length - 1].node) : null;
     const q = U * 0.2;
-    return `<path class="route-line" d="${d}" stroke="${col}" vector-effect="non-scaling-stroke"/>`
+    // Execution: the released part solid, the rest (beyond released_until) dashed.
+    const last = steps.length - 1;
+    const ru = typeof rt.released_until === 'number' ? Math.min(rt.released_until, last) : last;
+    const lines = ru < last
+      ? `<path class="route-line" d="${routePathD(rt, off, 0, ru)}" stroke="${col}" vector-effect="non-scaling-stroke"/>`
+        + `<path class="route-line route-horizon" d="${routePathD(rt, off, ru)}" stroke="${col}" vector-effect="non-scaling-stroke"><title>${esc(rt.agv_id)}: not released beyond step ${ru} (node ${esc(steps[ru].node)})</title></path>`
+      : `<path class="route-line" d="${routePathD(rt, off)}" stroke="${col}" vector-effect="non-scaling-stroke"/>`;
+    return lines + executionMarks(rt, ru)
       + (a ? `<circle class="route-end" cx="${r3(a[0])}" cy="${r3(a[1])}" r="${r3(U * 0.14)}" fill="${col}" stroke-width="${r3(U * 0.04)}"/>` : '')
       + (b ? `<path class="route-end" d="M${r3(b[0])} ${r3(b[1] - q)}L${r3(b[0] + q)} ${r3(b[1])}L${r3(b[0])} ${r3(b[1] + q)}L${r3(b[0] - q)} ${r3(b[1])}z" fill="${col}" stroke-width="${r3(U * 0.04)}"/>` : '')
       + `<title>${esc(rt.agv_id)}: ${esc(steps.length ? steps[0].node : '')} → ${esc(steps.length ? steps[steps.length - 1].node : '')}, ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))}</title>`;
+  }
+
+  /** Who the route waits for (a dotted line from where it must stop to the awaited node)
+   *  and where it is blocked (a red ring). */
+  function executionMarks(rt, ru) {
+    const U = S.geo.U; const steps = rt.steps || []; const out = [];
+    const here = steps[ru] ? nodeXY(steps[ru].node) : null;
+    if (rt.blocked && steps[rt.blocked.step]) {
+      const p = nodeXY(steps[rt.blocked.step].node);
+      if (p) out.push(`<circle class="route-blocked" cx="${r3(p[0])}" cy="${r3(p[1])}" r="${r3(U * 0.3)}" stroke-width="${r3(U * 0.07)}"><title>${esc(rt.agv_id)} blocked at step ${rt.blocked.step}${rt.blocked.by ? ` by ${esc(waitText(rt.blocked.by))}` : ''}</title></circle>`);
+    }
+    for (const w of rt.waiting_for || []) {
+      const p = w.node !== undefined ? nodeXY(w.node) : (w.lane ? nodeXY(w.lane[0]) : null);
+      if (!p || !here) continue;
+      out.push(`<path class="route-wait" d="M${r3(here[0])} ${r3(here[1])}L${r3(p[0])} ${r3(p[1])}" stroke-width="${r3(U * 0.05)}" stroke-dasharray="${r3(U * 0.08)} ${r3(U * 0.08)}"><title>${esc(rt.agv_id)} waits for ${esc(waitText(w))}</title></path>`);
+    }
+    return out.join('');
+  }
+
+  function waitText(w) {
+    const who = w.agv_id !== undefined ? w.agv_id : (w.hold_id !== undefined ? `hold ${w.hold_id}` : (w.closure_id !== undefined ? `closure ${w.closure_id}` : '?'));
+    const where = w.node !== undefined ? `node ${w.node}` : (w.lane ? `lane ${w.lane[0]}–${w.lane[1]}` : '');
+    return `${who}${where ? ` at ${where}` : ''}`;
   }
 
   function syncKeyed(layer, cache, wanted, build, update) {
@@ -975,13 +1009,17 @@
     const { idle, holdsBy } = S.idx;
     const rt = S.routes.get(id); const iw = idle.get(id);
     const holds = holdsBy.get(id);
-    const tags = (iw ? '<span class="tag tag--idle">idle</span>' : '') + (holds ? `<span class="tag tag--hold">${holds} hold${holds > 1 ? 's' : ''}</span>` : '');
+    let tags = (iw ? '<span class="tag tag--idle">idle</span>' : '') + (holds ? `<span class="tag tag--hold">${holds} hold${holds > 1 ? 's' : ''}</span>` : '');
+    if (rt && rt.blocked) tags += `<span class="tag tag--blocked" title="blocked at step ${rt.blocked.step}${rt.blocked.by ? ` by ${esc(waitText(rt.blocked.by))}` : ''}">blocked</span>`;
+    else if (rt && (rt.waiting_for || []).length) tags += `<span class="tag tag--wait">waits for ${esc(waitText(rt.waiting_for[0]))}</span>`;
+    if (rt && rt.cancelled) tags += '<span class="tag">cancelled</span>';
     let sub; let actions;
     if (rt) {
       const st = rt.steps || [];
       const stops = st.filter((x) => x.tNode).length;
-      sub = `${esc(st[0] ? st[0].node : '?')} → ${esc(st.length ? st[st.length - 1].node : '?')} · ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))} · ${st.length} steps, ${stops} stops`;
-      actions = '<button class="btn btn--small" type="button" data-act="progress" title="Mark progress">Progress</button><button class="btn btn--small btn--danger" type="button" data-act="release" title="Cancel the route and release its windows">Release</button>';
+      const released = typeof rt.released_until === 'number' ? ` · released to step ${rt.released_until} of ${st.length - 1}` : '';
+      sub = `${esc(st[0] ? st[0].node : '?')} → ${esc(st.length ? st[st.length - 1].node : '?')} · ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))} · ${st.length} steps, ${stops} stops${released}`;
+      actions = '<button class="btn btn--small" type="button" data-act="progress" title="Mark progress">Progress</button><button class="btn btn--small" type="button" data-act="delay" title="Report a delay or a breakdown">Delay</button><button class="btn btn--small btn--danger" type="button" data-act="release" title="Cancel the route and release its windows">Release</button>';
     } else {
       sub = iw ? `idle at node ${esc(iw.node)} since ${esc(fmtStart(iw.start))}` : '';
       actions = '<button class="btn btn--small btn--danger" type="button" data-act="remove" title="Remove the AGV and release what it holds">Remove</button>';
@@ -990,6 +1028,10 @@
     if (rt && S.progressOpen === id) {
       const opts = (rt.steps || []).map((x, i) => `<option value="${i}">node ${esc(x.node)} · ${esc(fmtT(x.atime))}</option>`).join('');
       inline = `<div class="inline"><select data-role="progress-node" aria-label="Node reached">${opts}</select><button class="btn btn--small btn--primary" type="button" data-act="progress-node">Reached node</button><button class="btn btn--small" type="button" data-act="progress-time">At slider time</button></div>`;
+    }
+    if (rt && S.delayOpen === id) {
+      const until = Math.round((S.time + 10) * 100) / 100;
+      inline += `<div class="inline"><label>until <input type="number" step="any" data-role="delay-until" value="${until}" aria-label="Cannot leave before (s)"></label><button class="btn btn--small btn--primary" type="button" data-act="delay-until" title="It stands at its last reported node and cannot leave before then">Delay</button><button class="btn btn--small btn--danger" type="button" data-act="breakdown" title="It holds its node with no end; routes behind it are blocked">Breakdown</button>${rt.blocked ? '<button class="btn btn--small" type="button" data-act="repaired" title="It can leave from the slider time on">Repaired</button>' : ''}</div>`;
     }
     return `<span class="swatch" style="background:${agvColour(id)}"></span><span class="agv-name">${esc(id)}${tags}</span><span class="agv-actions">${actions}</span><span class="agv-sub">${sub}</span>${rt ? '<span class="agv-status" data-status></span>' : ''}${inline}`;
   }
@@ -1096,9 +1138,11 @@
         case 'progress-time': {
           const rt = S.routes.get(id);
           let body;
+          const confirmed = S.map && S.map.execution === 'confirmed';
           if (act.dataset.act === 'progress-node') {
             const i = Number(row.querySelector('[data-role="progress-node"]').value);
-            body = { node: rt.steps[i].node };
+            // Confirmed maps need the time of the report: the slider's.
+            body = confirmed ? { node: rt.steps[i].node, step: i, time: S.time } : { node: rt.steps[i].node, step: i };
           } else body = { time: S.time };
           const r = await api('POST', mapPath(`/agvs/${enc(id)}/progress`), body);
           if (!r.ok) { toastProblem(`Progress of ${id}`, r); break; }
@@ -1106,6 +1150,27 @@
           toast(`${id} reached ${body.node !== undefined ? `node ${body.node}` : fmtT(body.time)}${n !== null ? `: ${n} window${n === 1 ? '' : 's'} released` : ''}`);
           S.progressOpen = null;
           await refreshAgvs([id]);
+          redraw('action');
+          break;
+        }
+        case 'delay':
+          S.delayOpen = S.delayOpen === id ? null : id;
+          renderAgvList();
+          break;
+        case 'delay-until':
+        case 'breakdown':
+        case 'repaired': {
+          let until = null;
+          if (act.dataset.act === 'delay-until') until = Number(row.querySelector('[data-role="delay-until"]').value);
+          else if (act.dataset.act === 'repaired') until = S.time;
+          const r = await api('POST', mapPath(`/agvs/${enc(id)}/delay`), { until });
+          if (!r.ok) { toastProblem(`Delay of ${id}`, r); break; }
+          if (r.data && r.data.route) S.routes.set(id, r.data.route);
+          const others = ((r.data && r.data.retimed) || []).filter((a) => a !== id);
+          toast(until === null ? `${id} broke down at node ${r.data.node}` : `${id} cannot leave node ${r.data.node} before ${fmtT(until)}${others.length ? `: re-timed ${others.join(', ')}` : ''}`);
+          S.delayOpen = null;
+          await refreshRoutes([id, ...others]);
+          await refreshAgvs([id, ...others]);
           redraw('action');
           break;
         }
@@ -1554,6 +1619,20 @@
       case 'progress':
         if (agv !== undefined) pending.agvs.add(agv);
         break;
+      case 'route.retimed':
+      case 'route.blocked':
+        if (data && data.steps) S.routes.set(agv, data);
+        if (agv !== undefined) pending.agvs.add(agv);
+        break;
+      case 'route.advanced': {
+        const rt = S.routes.get(agv);
+        // A new object, so that the keyed route layer sees the change.
+        if (rt) S.routes.set(agv, { ...rt, released_until: data.released_until, waiting_for: data.waiting_for || [] });
+        break;
+      }
+      case 'hold.active':
+        if (data && data.id !== undefined) S.windows.set(data.id, { ...data, state: 'active', waiting_for: [] }); else pending.full = true;
+        break;
       case 'hold.added':
         if (data && data.id !== undefined) S.windows.set(data.id, data); else pending.full = true;
         break;
@@ -1591,6 +1670,12 @@
         }
       }
     } finally { pending.running = false; }
+  }
+
+  /** Re-read some AGVs' routes (after a delay: their release and waits changed too). */
+  async function refreshRoutes(agvs) {
+    const answers = await Promise.all(agvs.map((a) => api('GET', mapPath(`/routes/${enc(a)}`))));
+    answers.forEach((r, i) => { if (r.ok && r.data) S.routes.set(agvs[i], r.data); });
   }
 
   /** Replace what the page knows of some AGVs' windows with the server's. */
