@@ -85,6 +85,10 @@ def plan_route(
                 "end) wall the goal off; release or move one of them first"
             )
 
+    if any(w.holder != agv_id and w.hi == math.inf for w in table.node_windows(node=goal)):
+        # Someone holds the goal for good: parking there (which is for good too) can never
+        # fit, so say so at once instead of searching every state first.
+        raise NoRoute(_no_route_detail(wmap, table, agv_id, start, goal, algorithm))
     counter = BudgetedCounter(budget, probe)
     table_h, warm = cache.get(wmap, profile, heuristic, goal)
     request = PlanRequest(wmap, profile, table, table_h, agv_id, start, goal, start_time,
