@@ -1,12 +1,13 @@
-"""Run every benchmark (issues 2 and 5), rewrite docs/benchmarks.md's tables and the plots.
+"""Run every benchmark (issues 2, 5 and 10), rewrite docs/benchmarks.md's tables and the plots.
 
     make bench                      # = .venv/bin/python bench/run_all.py
     .venv/bin/python bench/run_all.py [--full] [--jobs 2] [--docs DIR] [--keep DIR]
 
 Each benchmark is its own script (see its docstring) run as a subprocess with --json; two
-run side by side (--jobs). Sizes are chosen so that the whole run takes under 10 minutes
-on a 2-core machine (the scale benchmark takes one core for most of it, the others share
-the second); --full runs more requests per level and per heuristic, which takes longer.
+run side by side (--jobs). Sizes are chosen so that the whole run takes under 20 minutes
+on a 2-core machine (the 5,000-tick lifelong run takes one core for most of it, the others
+share the second); --full runs more requests per level and per heuristic and the lifelong
+instance at 5,000 ticks in timetable mode too, which takes longer.
 Only the part of docs/benchmarks.md between the `bench:begin` and `bench:end` markers is
 rewritten; the notes after it are kept.
 """
@@ -28,6 +29,11 @@ from typing import Any
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
+#: The League of Robot Runners instance of issue 10 (public data, ../shared/lorr/README.md).
+LORR = "../shared/lorr/warehouse_small/warehouse_small_200.json"
+#: Tasks the LoRR start-kit's default planner finished on it (its `lifelong` binary, default
+#: time limits), by ticks: the anchor of ../shared/lorr/README.md.
+START_KIT = {1000: 561, 5000: 1984}
 
 QUICK: dict[str, list[str]] = {
     "scale": ["scale_bench.py", "--levels", "100,300,1000", "--queries", "25"],
@@ -36,15 +42,21 @@ QUICK: dict[str, list[str]] = {
     "peers": ["peers_bench.py", "--counts", "50,100", "--horizon", "300"],
     "algorithms": ["algorithms_bench.py", "--counts", "25,50,100"],
     "profile": ["profile_core.py", "--queries", "30"],
+    **{f"lifelong-{mode}-{ticks}": ["lifelong.py", "--instance", LORR, "--ticks", str(ticks),
+                                    "--mode", mode]
+       for mode, ticks in (("confirmed", 5000), ("confirmed", 1000), ("timetable", 1000))},
 }
 FULL: dict[str, list[str]] = {
     **QUICK,
     "scale": ["scale_bench.py", "--levels", "100,300,1000", "--queries", "40"],
     "core": ["core_bench.py", "--agvs", "100", "--queries", "400"],
     "algorithms": ["algorithms_bench.py", "--counts", "25,50,100,200"],
+    "lifelong-timetable-5000": ["lifelong.py", "--instance", LORR, "--ticks", "5000",
+                                "--mode", "timetable"],
 }
 # The longest first: it takes one worker for most of the run, the rest share the other.
-ORDER = ("scale", "heuristics", "core", "peers", "algorithms", "profile")
+ORDER = ("lifelong-confirmed-5000", "lifelong-timetable-5000", "scale", "heuristics", "core",
+         "peers", "algorithms", "profile", "lifelong-confirmed-1000", "lifelong-timetable-1000")
 
 
 def run_one(name: str, args: list[str], out_dir: Path) -> dict[str, Any]:
@@ -212,6 +224,42 @@ def sec_peers(r: dict[str, Any]) -> str:
     ])
 
 
+def sec_lifelong(runs: list[dict[str, Any]]) -> str:
+    rows = []
+    for r in runs:
+        d = r["data"]
+        ticks = int(d["ticks"])
+        anchor = START_KIT.get(ticks)
+        finished = int(d["tasks_finished"])
+        in_place = int(d.get("errands_in_place", 0))
+        rows.append([
+            f"{ticks:,} ({d['sim_seconds']:g} s)", d["mode"], finished,
+            f"{finished - in_place:,} / {in_place:,}", f(anchor),
+            f(finished / anchor) if anchor else "–",
+            d["conflicts"], d["deadlocks"], f"{d['delays_reported']:,}",
+            f"{d['refusals_409']:,}", f"{f(d['planning_ms_p50'])} / {f(d['planning_ms_p99'], 1)}",
+            f(d["planning_s_per_sim_s"], 3), f(d.get("release_wait_robot_s"), 0),
+            f(d["wall_s"], 0)])
+    cmds = "; ".join(f"`{r['command']}` ({r['seconds']:.0f} s)" for r in runs)
+    return "\n".join([
+        "### 7. Lifelong execution: the League of Robot Runners warehouse with delays\n",
+        f"{cmds}. The instance's 200 robots idle at their starts, its task stream (a pool of "
+        "200 revealed tasks, a free robot takes the nearest by grid distance, each errand one "
+        "route from where it stands, a 409 retried 1 s later and the task given back after "
+        "three), its delay model (our generator, its distributions and seed); robots drive "
+        "eagerly within `released_until` and report every node; one action = 1 s = 10 ticks. "
+        "Executed trajectories checked by tests/checker.py (clearance 0.5 confirmed, 1.0 "
+        "timetable). *tasks travelled / in place*: tasks whose errand lay elsewhere / at the "
+        "cell where the robot stood (each costs one wait action, as LoRR checks errands after "
+        "an action). *start-kit*: the LoRR start-kit's default planner on this instance "
+        "(PIBT with traffic-flow guidance, staged execution; ../shared/lorr/README.md); "
+        "*ratio* = our tasks / its. *release wait*: robot-seconds spent waiting for a release.\n",
+        table(["ticks", "mode", "tasks", "travelled / in place", "start-kit", "ratio",
+               "conflicts", "deadlocks", "delays reported", "409s", "plan ms p50 / p99",
+               "plan s per sim s", "release wait (robot-s)", "wall s"], rows),
+    ])
+
+
 def sec_scale(runs: list[dict[str, Any]]) -> str:
     rows = []
     head = None
@@ -376,6 +424,15 @@ def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]]
         parts += [sec_scale(scale_runs), ""]
     if results.get("profile", {}).get("data"):
         parts += [sec_profile(results["profile"]), ""]
+    lifelong = [r for n, r in sorted(results.items()) if n.startswith("lifelong")]
+    done = [r for r in lifelong if r.get("data")]
+    if done:
+        done.sort(key=lambda r: (r["data"]["mode"], int(r["data"]["ticks"])))
+        parts += [sec_lifelong(done), ""]
+    for r in lifelong:
+        if not r.get("data"):
+            parts += [f"### {r['name']}: did not finish ({r['status']})\n\n```\n"
+                      f"{r['log'][-1500:]}\n```", ""]
     parts.append(END)
     return "\n".join(parts)
 
@@ -393,7 +450,7 @@ def main() -> None:
     ap.add_argument("--render-from", help="no runs: re-render from a --keep folder")
     args = ap.parse_args()
     plan = FULL if args.full else QUICK
-    names = [n for n in ORDER if not args.only or n in args.only.split(",")]
+    names = [n for n in ORDER if n in plan and (not args.only or n in args.only.split(","))]
     out_dir = Path(args.keep or tempfile.mkdtemp(prefix="bench-"))
     out_dir.mkdir(parents=True, exist_ok=True)
     began = time.perf_counter()

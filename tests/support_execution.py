@@ -79,6 +79,13 @@ class FleetPort(Protocol):
         """Called when an AGV reports its goal: True if it got a next route to drive."""
         ...
 
+    def heartbeat(self, after: float) -> float | None:
+        """Nothing moves and some AGV waits for a release: send the clock heartbeat a fleet
+        controller sends while nothing else happens, at the next time after `after` when
+        something passes with the clock (a hold's end); that time, or None if nothing
+        ever will."""
+        ...
+
 
 @dataclass
 class Disruptions:
@@ -215,7 +222,15 @@ def drive(
         arrive(a, float(port.route(a.name).steps[0]["atime"]))
 
 
-    while queue:
+    while True:
+        if not queue:
+            beat = port.heartbeat(now) if blocked_since else None
+            if beat is None:
+                break
+            calls += 1
+            now = max(now, beat)
+            wake(now)
+            continue
         t, kind, _, name = heapq.heappop(queue)
         if t > time_limit:
             break
@@ -440,6 +455,26 @@ def reference_retime(
             bound = max(bound, atimes[h][m + 1])
         return bound
 
+    # The past a new report proves: the AGV left the step reported before as late as the
+    # arc times allow for the reported arrival, passing the steps in between on the way
+    # (waiting only to rotate); its arrival at that earlier step stays. Fixed before the
+    # iteration: windows it held longer than planned bound the ones after them.
+    for r in routes:
+        if r.since is None or r.since >= r.reported:
+            continue
+        agv = r.agv
+        a, d = atimes[agv], dtimes[agv]
+        t = a[r.reported]
+        for j in range(r.reported - 1, r.since - 1, -1):
+            dep = t - arc[agv][j + 1]
+            turn = rot[agv][j] if r.steps[j]["tNode"] or j == r.since else 0.0
+            if j == r.since:
+                d[j] = max(dep, a[j] + turn)
+                break
+            d[j] = dep
+            a[j] = dep - turn
+            t = a[j]
+
     rounds = 0
     changed = True
     while changed:
@@ -465,25 +500,6 @@ def reference_retime(
                     changed = True
             if d[last] != INF:
                 d[last] = INF
-
-    # The past a new report proves: the AGV left the step reported before as late as the
-    # arc times allow for the reported arrival, passing the steps in between on the way
-    # (waiting only to rotate); its arrival at that earlier step stays.
-    for r in routes:
-        if r.since is None or r.since >= r.reported:
-            continue
-        agv = r.agv
-        a, d = atimes[agv], dtimes[agv]
-        t = a[r.reported]
-        for j in range(r.reported - 1, r.since - 1, -1):
-            dep = t - arc[agv][j + 1]
-            turn = rot[agv][j] if r.steps[j]["tNode"] or j == r.since else 0.0
-            if j == r.since:
-                d[j] = max(dep, a[j] + turn)
-                break
-            d[j] = dep
-            a[j] = dep - turn
-            t = a[j]
 
     stops: dict[str, list[bool]] = {}
     out_d: dict[str, list[float | None]] = {}

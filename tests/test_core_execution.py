@@ -133,6 +133,19 @@ class Driver:
         self.retimed = 0
 
     # -- FleetPort ----------------------------------------------------------------------
+    def heartbeat(self, after: float) -> float | None:
+        ends = [w.end for w in self.fl.table.node_windows()
+                if w.kind == "hold" and self.fl.map_time + EPS < w.end < INF]
+        if not ends:
+            return None
+        # Now, or a little after the next hold's end, so that it lies behind the clock.
+        t = max(after, min(ends) + 0.25)
+        self.log.append(f"clock {t:g}")
+        STATS["heartbeats"] += 1
+        self.fl.advance_clock(t)
+        self._check()
+        return t
+
     def route(self, agv: str) -> RouteView:
         r = self.fl.routes[agv]
         released = r.released_until
@@ -452,10 +465,13 @@ class Case:
     hesitations: tuple[tuple[int, int, float], ...]
     """(AGV, step, seconds): unannounced extra stops, so later reports come late."""
     breakdown: tuple[int, int, float] | None
+    holds: tuple[tuple[int, float, float, bool], ...] = ()
+    """(node, start, length, first): direct holds placed before the routes are planned
+    (first) or after them, where they fit."""
 
 
 @st.composite
-def cases(draw: st.DrawFn, longest: float) -> Case:
+def cases(draw: st.DrawFn, longest: float, holds: bool = False) -> Case:
     spec = draw(map_specs(min_side=3, max_side=6))
     free = spec.free
     n = min(draw(st.sampled_from([2, 3, 3, 4, 4, 5, 5, 5])), len(free) // 2)
@@ -471,6 +487,10 @@ def cases(draw: st.DrawFn, longest: float) -> Case:
         tuple(draw(st.lists(stop, max_size=4))),
         tuple(draw(st.lists(stop, max_size=3))),
         draw(st.none() | stop),
+        tuple(draw(st.lists(st.tuples(st.sampled_from(free), st.sampled_from(
+            [0.0, 1.0, 2.0, 3.0, 4.5, 6.0]), st.sampled_from([1.0, 2.5]), st.booleans()),
+            max_size=3)))
+        if holds else (),
     )
 
 
@@ -482,6 +502,7 @@ def build(case: Case, mode: str) -> tuple[Fleet, list[str], Disruptions]:
     fl = exec_fleet(case.spec.build(), profile, mode)
     for i, (start, _, _) in enumerate(case.requests):
         fl.set_idle(f"V{i}", start)
+    place_holds(fl, [h for h in case.holds if h[3]])
     agvs: list[str] = []
     for i, (start, goal, t) in enumerate(case.requests):
         try:
@@ -492,6 +513,7 @@ def build(case: Case, mode: str) -> tuple[Fleet, list[str], Disruptions]:
     for i in range(len(case.requests)):
         if f"V{i}" not in agvs:
             fl.remove_agv(f"V{i}")
+    place_holds(fl, [h for h in case.holds if not h[3]])
     plan = Disruptions()
     if agvs:
         def key(stop: tuple[int, int, float]) -> tuple[str, int, int]:
@@ -505,6 +527,17 @@ def build(case: Case, mode: str) -> tuple[Fleet, list[str], Disruptions]:
             plan.delays.pop(key(case.breakdown), None)
     STATS["AGVs"] += len(agvs)
     return fl, agvs, plan
+
+
+def place_holds(fl: Fleet, holds: list[tuple[int, float, float, bool]]) -> None:
+    """Holds before the routes: they plan around them (and wait for their end); after
+    them: one that falls behind a route's window there is pending until it is passed."""
+    for node, start, length, _ in holds:
+        try:
+            hold = fl.add_hold("crew", node, start, start + length)
+            STATS["holds pending" if fl.hold_waits(hold) else "holds"] += 1
+        except CoreError:
+            STATS["holds refused"] += 1
 
 
 def eager_run(case: Case, mode: str, reference: bool = False,
@@ -527,6 +560,27 @@ def assert_safe_and_arrived(fl: Fleet, run: Execution, clearance: float = 0.5) -
     assert not run.deadlocked, f"stuck: {run.stuck}"
     assert all(run.arrived.values())
     assert conflicts(fl, run, clearance, standing=-INF) == []
+    assert on_holds(fl, run, clearance) == []
+
+
+def on_holds(fl: Fleet, run: Execution, clearance: float) -> list[str]:
+    """Executed presence at a node inside a direct hold's final span (where it was in
+    force, after any moves while pending): ``[arrive − c, leave + c]`` of every visit
+    against the hold's ``[start, end]`` exactly (it has no clearance of its own)."""
+    out = []
+    for w in fl.table.node_windows():
+        if w.kind != "hold":
+            continue
+        node = fl.map.node_ids[w.node]
+        for agv, legs in run.legs.items():
+            for leg in legs:
+                for v in leg:
+                    leave = INF if v.leave is None else v.leave
+                    if v.node == node and overlaps(v.arrive - clearance, leave + clearance,
+                                                   w.start, w.end):
+                        out.append(f"{agv} at {node} over [{v.arrive:g}, {leave:g}] meets "
+                                   f"hold [{w.start:g}, {w.end:g}]")
+    return out
 
 
 @EXAMPLES
@@ -547,7 +601,17 @@ def test_eager_fleets_on_confirmed_maps_long_disruptions(case: Case) -> None:
 
 
 @EXAMPLES
-@given(cases(longest=0.75))
+@given(cases(longest=6.0, holds=True))
+def test_eager_fleets_with_holds_on_confirmed_maps(case: Case) -> None:
+    """With direct holds placed after the routes: a hold that falls behind a route's window
+    waits for it (pending, moved along when it is late) and the routes after a hold wait
+    for its end on the map's clock, which only heartbeats move once nobody reports."""
+    fl, run = eager_run(case, "confirmed")
+    assert_safe_and_arrived(fl, run)
+
+
+@EXAMPLES
+@given(cases(longest=0.75, holds=True))
 def test_eager_fleets_on_timetable_maps(case: Case) -> None:
     """The guarantee is promised on confirmed maps only, but release is computed on
     timetable maps too, and an AGV that keeps to it is one report behind the one before
@@ -556,6 +620,7 @@ def test_eager_fleets_on_timetable_maps(case: Case) -> None:
     2 after it: V0's release then shrinks back until V1 has left 2.)"""
     fl, run = eager_run(case, "timetable")
     assert conflicts(fl, run, 0.5, standing=-INF) == []
+    assert on_holds(fl, run, 0.5) == []
 
 
 @EXAMPLES

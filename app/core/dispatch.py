@@ -279,20 +279,15 @@ class Dispatcher:
             route = self.routes.get(agv)
             if route is None:
                 continue
-            before = {k: (w.start, w.hi) for k in range(len(route.steps))
-                      if (w := self.node_window(route, k)) is not None}
+            before = self.spans_of(route)
             if not self.retime(route, pending.pop(agv, None)):
                 continue
             if agv not in changed:
                 changed.append(agv)
-            for k, span in before.items():
-                w = self.node_window(route, k)
-                if w is None or (w.start, w.hi) == span:
-                    continue
-                for nxt in self._pushed(w):
-                    if nxt not in queued:
-                        queue.append(nxt)
-                        queued.add(nxt)
+            for nxt in self.pushed_by(route, before):
+                if nxt not in queued:
+                    queue.append(nxt)
+                    queued.add(nxt)
             for k in range(1, len(route.steps)):
                 lane = self.lane_window(route, k)
                 if lane is None:
@@ -302,6 +297,21 @@ class Dispatcher:
                         queue.append(other.holder)
                         queued.add(other.holder)
         return changed
+
+    def spans_of(self, route: Route) -> dict[int, tuple[float, float]]:
+        """Where the route's node windows are now, by step (to see which ones move)."""
+        return {k: (w.start, w.hi) for k in range(len(route.steps))
+                if (w := self.node_window(route, k)) is not None}
+
+    def pushed_by(self, route: Route, before: Mapping[int, tuple[float, float]]) -> list[str]:
+        """The holders after the route's windows that moved since `before` (pending holds
+        move along at once)."""
+        out: list[str] = []
+        for k, span in before.items():
+            w = self.node_window(route, k)
+            if w is not None and (w.start, w.hi) != span:
+                out += [a for a in self._pushed(w) if a not in out]
+        return out
 
     def _pushed(self, window: NodeWindow) -> list[str]:
         """The holders after this window at its node; pending holds move along (keeping

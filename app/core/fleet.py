@@ -371,8 +371,15 @@ class Fleet:
                 past = backfill(self.execution, self.map, route.steps, route.start_heading,
                                 since, k)
                 if past != route.steps:
+                    before = self.dispatch.spans_of(route)
                     route.steps = past
                     self.dispatch.rewrite_windows(route)
+                    # A window it held longer than planned (it left late) pushes what
+                    # comes after it there, a pending hold first of all.
+                    pushed = self.dispatch.pushed_by(route, before)
+                    if pushed:
+                        retimed += [a for a in self.dispatch.propagate(pushed)
+                                    if a not in retimed]
             released = self._free_passed(route)
             self.events.append("progress", {"agv_id": agv_id, "node": node,
                                             "time": time, "step": k,
