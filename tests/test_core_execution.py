@@ -12,8 +12,10 @@ report and delay the driver checks the fleet's table and timetables.
    aside the others wait for it in turn and all arrive.
 2. Random fleets (2–5 AGVs registered where they stand, random starts and goals, 3×3 to
    6×6 grids of test_core_properties.map_specs, unit and LoRR profiles) on confirmed maps,
-   driven eagerly through random delays, unannounced hesitations (late reports) and a
-   breakdown that ends: no conflict in what they did, every AGV arrives, and after every
+   driven eagerly through random delays, unannounced hesitations (late reports), a
+   breakdown that ends, direct holds (placed before or after the routes; pending ones wait
+   and move) and next routes from where an AGV parks (lifelong): no conflict in what they
+   did, nobody inside a hold, every AGV arrives, and after every
    report and delay the windows of different holders are disjoint, reported times and
    paths stay, the rest of every timetable is drivable and no two windows at a node
    change their order.
@@ -191,7 +193,14 @@ class Driver:
         goals = self.legs.get(agv)
         if not goals:
             return False
-        route = self.fl.plan(agv, node, goals.pop(0), time, None)
+        goal = goals.pop(0)
+        try:
+            route = self.fl.plan(agv, node, goal, time, None)
+        except CoreError as exc:  # it stays parked where it is
+            self.log.append(f"next route {agv} to {goal} refused: {exc}")
+            STATS["next routes refused"] += 1
+            return False
+        STATS["next routes"] += 1
         self.log.append(f"next route {agv}: {[s.node for s in route.steps]}")
         self.paths[agv] = [s.node for s in route.steps]
         self.reported[agv] = {}
@@ -468,10 +477,13 @@ class Case:
     holds: tuple[tuple[int, float, float, bool], ...] = ()
     """(node, start, length, first): direct holds placed before the routes are planned
     (first) or after them, where they fit."""
+    legs: tuple[tuple[int, int], ...] = ()
+    """(AGV, goal): a next route, asked for when the AGV reports its goal (lifelong)."""
 
 
 @st.composite
-def cases(draw: st.DrawFn, longest: float, holds: bool = False) -> Case:
+def cases(draw: st.DrawFn, longest: float, holds: bool = False,
+          lifelong: bool = False) -> Case:
     spec = draw(map_specs(min_side=3, max_side=6))
     free = spec.free
     n = min(draw(st.sampled_from([2, 3, 3, 4, 4, 5, 5, 5])), len(free) // 2)
@@ -491,6 +503,8 @@ def cases(draw: st.DrawFn, longest: float, holds: bool = False) -> Case:
             [0.0, 1.0, 2.0, 3.0, 4.5, 6.0]), st.sampled_from([1.0, 2.5]), st.booleans()),
             max_size=3)))
         if holds else (),
+        tuple(draw(st.lists(st.tuples(st.integers(0, 4), st.sampled_from(free)), max_size=4)))
+        if lifelong else (),
     )
 
 
@@ -546,7 +560,10 @@ def eager_run(case: Case, mode: str, reference: bool = False,
     fl, agvs, plan = build(case, mode)
     note(f"routes: { {a: steps_of(fl, a) for a in agvs} }")
     note(f"disruptions: {plan}")
-    driver = Driver(fl, reference=reference, strict_release=strict_release)
+    legs: dict[str, list[int]] = {}
+    for i, goal in case.legs if agvs else ():
+        legs.setdefault(agvs[i % len(agvs)], []).append(goal)
+    driver = Driver(fl, reference=reference, strict_release=strict_release, legs=legs)
     run = drive(driver, plain_map(fl.map), plain_profile(fl.profile), agvs, plan)
     note(f"log: {driver.log}")
     STATS["fleet calls"] += run.calls
@@ -601,17 +618,19 @@ def test_eager_fleets_on_confirmed_maps_long_disruptions(case: Case) -> None:
 
 
 @EXAMPLES
-@given(cases(longest=6.0, holds=True))
-def test_eager_fleets_with_holds_on_confirmed_maps(case: Case) -> None:
-    """With direct holds placed after the routes: a hold that falls behind a route's window
-    waits for it (pending, moved along when it is late) and the routes after a hold wait
-    for its end on the map's clock, which only heartbeats move once nobody reports."""
+@given(cases(longest=6.0, holds=True, lifelong=True))
+def test_eager_fleets_with_holds_and_next_routes_on_confirmed_maps(case: Case) -> None:
+    """With direct holds placed before or after the routes: a hold that falls behind a
+    route's window waits for it (pending, moved along when it is late) and the routes
+    after a hold wait for its end on the map's clock, which only heartbeats move once
+    nobody reports. AGVs that reach their goal may get a next route from there (lifelong);
+    one the planner refuses stays parked."""
     fl, run = eager_run(case, "confirmed")
     assert_safe_and_arrived(fl, run)
 
 
 @EXAMPLES
-@given(cases(longest=0.75, holds=True))
+@given(cases(longest=0.75, holds=True, lifelong=True))
 def test_eager_fleets_on_timetable_maps(case: Case) -> None:
     """The guarantee is promised on confirmed maps only, but release is computed on
     timetable maps too, and an AGV that keeps to it is one report behind the one before
