@@ -233,7 +233,7 @@ def sec_lifelong(runs: list[dict[str, Any]]) -> str:
         finished = int(d["tasks_finished"])
         in_place = int(d.get("errands_in_place", 0))
         rows.append([
-            f"{ticks:,} ({d['sim_seconds']:g} s)", d["mode"], finished,
+            f"{ticks:,} ({d['sim_seconds']:g} s)", d["mode"], f(finished),
             f"{finished - in_place:,} / {in_place:,}", f(anchor),
             f(finished / anchor) if anchor else "–",
             d["conflicts"], d["deadlocks"], f"{d['delays_reported']:,}",
