@@ -25,7 +25,8 @@ def test_a_slow_search_holds_only_its_own_map() -> None:
         done: dict[str, float] = {}
 
         def slow_plan(*args: Any, **kwargs: Any) -> Any:
-            with slow.lock:  # the search runs under the map's lock, as the core's does
+            # The search runs under the map's (private) lock, as the core's does.
+            with slow._lock:
                 started.set()
                 time.sleep(2.0)
                 route = original(*args, **kwargs)

@@ -59,10 +59,8 @@ def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
         "execution": fleet.execution.mode,
         "release_horizon": fleet.execution.release_horizon,
         "clock": _time(fleet.map_time),
-        # No lock (a search may hold it for seconds): len() is atomic, and an AGV is
-        # either routed or idle, never both.
-        "agv_count": len(fleet.routes) + len(fleet.idle),
-        "route_count": len(fleet.routes),
+        "agv_count": fleet.counts()[0],
+        "route_count": fleet.counts()[1],
     }
     if geometry:
         ids = wmap.node_ids

@@ -144,14 +144,26 @@ _CORE: list[tuple[type[core.CoreError], str]] = [
 ]
 
 
+#: What a client can do about a core error, said in HTTP (the core names it by a key).
+REMEDIES: dict[str, str] = {
+    "remove-map-or-rename": "DELETE it first or choose another id",
+    "remove-a-map": "DELETE one first",
+    "list-maps": "GET /v1/maps lists the maps there are",
+    "remove-route-or-agv": "DELETE the route, or the AGV",
+}
+
+
 def core_problem(exc: core.CoreError) -> ApiProblem:
     slug = next((s for cls, s in _CORE if isinstance(exc, cls)), "invalid-request")
+    detail = exc.detail
+    if exc.remedy is not None:
+        detail = f"{detail}: {REMEDIES[exc.remedy]}"
     extra: dict[str, Any] = {}
     headers: dict[str, str] = {}
     if isinstance(exc, core.PlanningBudgetExceeded):
         extra = {"expanded": exc.expanded, "elapsed_ms": round(exc.elapsed_ms, 3)}
         headers["Retry-After"] = "1"
-    return ApiProblem(slug, exc.detail, headers=headers, **extra)
+    return ApiProblem(slug, detail, headers=headers, **extra)
 
 
 # -- handlers -----------------------------------------------------------------------------------

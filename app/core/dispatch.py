@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
@@ -187,7 +187,7 @@ class Dispatcher:
             was = self.hold_pending.get(w.id)
             self.hold_pending[w.id] = pending
             if was and not pending:
-                self.events.append("hold.active", w)
+                self.events.append("hold.active", replace(w))
 
     # -- re-timing ----------------------------------------------------------------------------
     def bounds(self, route: Route) -> tuple[StepBounds, dict[int, Wait]]:
@@ -238,7 +238,7 @@ class Dispatcher:
         route.blocked = None if result.blocked is None else result.blocked[0]
         self.rewrite_windows(route)
         if became_blocked:
-            self.events.append("route.blocked", route)
+            self.events.append("route.blocked", route.snapshot())
         return True
 
     def rewrite_windows(self, route: Route) -> None:

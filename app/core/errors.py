@@ -35,11 +35,15 @@ __all__ = [
 
 
 class CoreError(Exception):
-    """Base class of every error the core raises on purpose."""
+    """Base class of every error the core raises on purpose. `detail` says what is wrong
+    in the domain's words; `remedy` names what the client can do about it (a key such as
+    "remove-map"), which the API layer turns into advice in its own terms (an HTTP
+    method and path)."""
 
-    def __init__(self, detail: str) -> None:
+    def __init__(self, detail: str, remedy: str | None = None) -> None:
         super().__init__(detail)
         self.detail = detail
+        self.remedy = remedy
 
 
 class InvalidMap(CoreError):

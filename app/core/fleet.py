@@ -8,7 +8,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from app.core.budget import PlanningBudget
 from app.core.dispatch import Dispatcher, Wait
@@ -23,7 +23,7 @@ from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step
 from app.core.validation import route_windows
 
-__all__ = ["UNSET", "Fleet", "IdleAgv", "Report"]
+__all__ = ["UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
 
 
 class _Unset:
@@ -42,6 +42,17 @@ class IdleAgv:
     heading: float | None
     since: float | None  # None: all along
     window_id: str
+
+
+@dataclass(frozen=True, slots=True)
+class OrderUpdate:
+    """One VDA 5050 order update of a route: its id, first step (the stitching node) and
+    last released step."""
+
+    route: Route
+    update_id: int
+    first: int
+    released: int
 
 
 @dataclass(slots=True)
@@ -86,7 +97,7 @@ class Fleet:
         #: The map's clock: the latest time a report or heartbeat carried (never goes back).
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
-        self.lock = threading.RLock()
+        self._lock = threading.RLock()  # private: readers get snapshots
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
 
@@ -110,10 +121,10 @@ class Fleet:
         """Plan (and unless `dry_run`, commit) a route; nothing is committed on error.
         `replan`: the AGV's route in progress goes on from its last released step."""
         s, g = self.map.index(start), self.map.index(goal)
-        with self.lock:
+        with self._lock:
             if replan:
                 return self._replan(agv_id, s, g, start_heading, algorithm, heuristic,
-                                    dry_run)
+                                    dry_run).snapshot()
             t0 = self.clock() if start_time is None else float(start_time)
             heading = self._bound_start(agv_id, s, t0, start_heading)
             if self._is_new(agv_id) and len(self.routes) + len(self.idle) >= self.max_agvs:
@@ -127,7 +138,7 @@ class Fleet:
                                execution=self.execution)
             if not dry_run:
                 self._commit(route)
-            return route
+            return route.snapshot()
 
     def _is_new(self, agv_id: str) -> bool:
         return agv_id not in self.routes and agv_id not in self.idle
@@ -197,7 +208,7 @@ class Fleet:
         self.routes[agv] = route
         self.dispatch.release(route)  # the committed route says how far it is released
         route.order_id = f"{agv}-{self.events.last_id + 1}"  # the id of its commit event
-        self.events.append("route.committed", route)
+        self.events.append("route.committed", route.snapshot())
         self.dispatch.release_all()
 
     def _replan(self, agv_id: str, start: int, goal: int,
@@ -250,7 +261,7 @@ class Fleet:
         route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
         self.routes[agv_id] = route
         self.dispatch.release(route)
-        self.events.append("route.committed", route)
+        self.events.append("route.committed", route.snapshot())
         retimed = self.dispatch.propagate([agv_id])
         self._announce(retimed, skip=agv_id)
         self.dispatch.release_all()
@@ -274,17 +285,17 @@ class Fleet:
         Confirmed maps: the route is cut at its stop point (its breakdown node, else its
         last released step) and everything beyond is freed; the AGV drives there and then
         stands idle there."""
-        with self.lock:
+        with self._lock:
             route = self.routes.get(agv_id)
             if route is None:
                 raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
             if self.confirmed and route.reported < len(route.steps) - 1:
-                return self._cut(route)
+                return self._cut(route).snapshot()
             self.routes.pop(agv_id)
             self._release_all(agv_id)
-            self.events.append("route.released", route)
+            self.events.append("route.released", route.snapshot())
             self.dispatch.release_all()
-            return route
+            return route.snapshot()
 
     def _cut(self, route: Route) -> Route:
         k = route.delay[0] if route.delay is not None and route.delay[1] == math.inf \
@@ -304,7 +315,7 @@ class Fleet:
         route.blocked_by = ()
         route.released_until = min(route.released_until, k)
         self.dispatch.rewrite_windows(route)
-        self.events.append("route.released", route)
+        self.events.append("route.released", route.snapshot())
         if route.reported >= k:
             self._park_idle(route)
         self.dispatch.release_all()
@@ -338,7 +349,7 @@ class Fleet:
         left are freed, its timetable (and the ones behind it) re-timed if it is late or
         early, and the releases extended. `time_only` (no node): the clock moves; on
         timetable maps the windows that ended by then are freed (v1)."""
-        with self.lock:
+        with self._lock:
             route = self.routes.get(agv_id)
             if route is None:
                 raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
@@ -350,7 +361,7 @@ class Fleet:
                 raise InvalidRequest("on a confirmed map a progress report needs its 'time'")
             k = self._reported_step(route, self.map.index(node), step, node)
             if k == route.reported:
-                return Report(agv_id, route.steps[k].node, time, 0.0, 0, [], route)
+                return Report(agv_id, route.steps[k].node, time, 0.0, 0, [], route.snapshot())
             if self.confirmed and k > route.released_until:
                 raise Conflict(
                     f"AGV {agv_id!r} reports step {k} (node {node!r}) but is released only "
@@ -388,7 +399,8 @@ class Fleet:
             if route.cancelled and k == len(route.steps) - 1:
                 self._park_idle(route)
             self.dispatch.release_all()
-            return Report(agv_id, route.steps[k].node, time, late, released, retimed, route)
+            return Report(agv_id, route.steps[k].node, time, late, released, retimed,
+                          route.snapshot())
 
     def _reported_step(self, route: Route, index: int, step: int | None,
                        node: NodeId) -> int:
@@ -433,7 +445,7 @@ class Fleet:
         self.events.append("progress", {"agv_id": route.agv_id, "time": at_time,
                                         "released": released})
         self.dispatch.release_all()
-        return Report(route.agv_id, None, at_time, 0.0, released, [], route)
+        return Report(route.agv_id, None, at_time, 0.0, released, [], route.snapshot())
 
     def _free_passed(self, route: Route) -> int:
         """Free the route's windows its last report proves passed, and any windows of the
@@ -461,7 +473,7 @@ class Fleet:
         """The AGV stands at `node` (its last reported one by default, or a later released
         step it stopped at) and cannot leave before `until` (None: broken down, it holds
         the node with no end). Its timetable and every one behind it are re-timed."""
-        with self.lock:
+        with self._lock:
             route = self.routes.get(agv_id)
             if route is None:
                 raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
@@ -497,11 +509,11 @@ class Fleet:
             self._announce(retimed)
             self.dispatch.release_all()
             return Report(agv_id, route.steps[k].node, None if now == -math.inf else now,
-                          late, released, retimed, route)
+                          late, released, retimed, route.snapshot())
 
     def advance_clock(self, at_time: float) -> float:
         """A heartbeat: the map's clock moves to `at_time` (never back)."""
-        with self.lock:
+        with self._lock:
             self._advance_clock(float(at_time))
             self.dispatch.release_all()
             return self.map_time
@@ -514,13 +526,13 @@ class Fleet:
     def _announce(self, retimed: list[str], skip: str | None = None) -> None:
         for agv in retimed:
             if agv != skip and agv in self.routes:
-                self.events.append("route.retimed", self.routes[agv])
+                self.events.append("route.retimed", self.routes[agv].snapshot())
 
     def _release_all(self, agv_id: str) -> None:
         """Release everything held under the AGV's id; holds placed under it say so."""
         for w in self.table.release_holder(agv_id):
             if isinstance(w, NodeWindow) and w.kind == "hold":
-                self.events.append("hold.removed", w)
+                self.events.append("hold.removed", replace(w))
 
     # -- idle AGVs and holds ------------------------------------------------------------------
     def set_idle(self, agv_id: str, node: NodeId, heading: str | float | None = None,
@@ -530,7 +542,7 @@ class Fleet:
         index = self.map.index(node)
         parsed = self.map.parse_heading(heading)
         start = -math.inf if since is None else float(since)
-        with self.lock:
+        with self._lock:
             blockers = self.table.node_blockers(index, start, math.inf, exclude=agv_id)
             if self.confirmed:
                 # A fact: routes ordered after it there are blocked, unless one may already
@@ -549,7 +561,7 @@ class Fleet:
             route = self.routes.pop(agv_id, None)
             self._release_all(agv_id)
             if route is not None:
-                self.events.append("route.released", route)
+                self.events.append("route.released", route.snapshot())
             window = NodeWindow(self.table.next_id(), "idle", agv_id, index, start, math.inf)
             self.table.add(window)
             idle = IdleAgv(agv_id, index, parsed, since, window.id)
@@ -565,7 +577,7 @@ class Fleet:
         self.dispatch.release_all()
 
     def remove_agv(self, agv_id: str) -> None:
-        with self.lock:
+        with self._lock:
             if agv_id not in self.routes and agv_id not in self.idle:
                 raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
             self.routes.pop(agv_id, None)
@@ -581,7 +593,7 @@ class Fleet:
         stop = math.inf if end is None else float(end)
         if not math.isfinite(start) or stop <= start:
             raise InvalidRequest("a hold needs a finite start before its end")
-        with self.lock:
+        with self._lock:
             blockers = self.table.node_blockers(index, start, stop, exclude=holder)
             if blockers:
                 b = blockers[0]
@@ -593,44 +605,114 @@ class Fleet:
                 )
             window = NodeWindow(self.table.next_id(), "hold", holder, index, start, stop)
             self.table.add(window)
-            self.events.append("hold.added", window)
+            self.events.append("hold.added", replace(window))
             self.dispatch.release_all()
             return window
 
     def remove_hold(self, window_id: str) -> NodeWindow:
-        with self.lock:
+        with self._lock:
             window = self.table.get(window_id)
             if not isinstance(window, NodeWindow):
                 raise NotFound(f"no reservation {window_id!r} on map {self.map_id!r}")
             if window.kind != "hold":
                 raise Conflict(
                     f"reservation {window_id!r} is a {window.kind} window: it goes with its "
-                    "route or AGV (DELETE the route, or the AGV), not on its own"
+                    "route or AGV, not on its own", remedy="remove-route-or-agv"
                 )
             self.table.remove(window_id)
             self.dispatch.hold_pending.pop(window_id, None)
-            self.events.append("hold.removed", window)
+            self.events.append("hold.removed", replace(window))
             self.dispatch.release_all()
             return window
 
-    # -- queries -------------------------------------------------------------------------------
+    # -- queries: snapshots, safe to read outside the lock ---------------------------------
+    def route(self, agv_id: str) -> Route:
+        """The AGV's route as it is now (NotFound if it has none)."""
+        with self._lock:
+            route = self.routes.get(agv_id)
+            if route is None:
+                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            return route.snapshot()
+
+    def all_routes(self) -> list[Route]:
+        with self._lock:
+            return [r.snapshot() for r in self.routes.values()]
+
+    def agvs(self) -> tuple[list[IdleAgv], list[Route]]:
+        """The idle AGVs and the routed ones (their routes)."""
+        with self._lock:
+            return ([replace(i) for i in self.idle.values()],
+                    [r.snapshot() for r in self.routes.values()])
+
+    def agv(self, agv_id: str) -> IdleAgv | Route:
+        """Where the AGV stands idle, or its route (NotFound if it is not on the map)."""
+        with self._lock:
+            idle = self.idle.get(agv_id)
+            if idle is not None:
+                return replace(idle)
+            route = self.routes.get(agv_id)
+            if route is not None:
+                return route.snapshot()
+        raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
+
+    def counts(self) -> tuple[int, int]:
+        """(AGVs, routes) on the map. No lock (a search may hold it for seconds): len() is
+        atomic, and an AGV is either routed or idle, never both."""
+        return len(self.routes) + len(self.idle), len(self.routes)
+
+    def reservation(self, window_id: str) -> NodeWindow:
+        """One node window by id, of any kind (NotFound if there is none)."""
+        with self._lock:
+            window = self.table.get(window_id)
+            if not isinstance(window, NodeWindow):
+                raise NotFound(f"no reservation {window_id!r} on map {self.map_id!r}")
+            return replace(window)
+
+    def order_update(self, agv_id: str, after: int | None) -> OrderUpdate | None:
+        """VDA 5050: the order of the AGV's route (update 0 from step 0) or the update
+        after update `after`, which starts at that update's last released node (the
+        stitching node); None when nothing was released since. Every update sent is
+        remembered, so asking again for one gives it again."""
+        with self._lock:
+            route = self.routes.get(agv_id)
+            if route is None:
+                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            sent = route.order_updates
+            if after is None:
+                if not sent:
+                    sent.append(route.released_until)
+                return OrderUpdate(route.snapshot(), 0, 0, route.released_until)
+            if after >= len(sent):
+                raise NotFound(f"update {after} of the order of AGV {agv_id!r} was never "
+                               f"sent (updates sent: {len(sent)})")
+            update = after + 1
+            if update < len(sent):  # already sent: the same update again
+                released = sent[update]
+            elif route.released_until > sent[after]:
+                released = route.released_until
+                sent.append(released)
+            else:
+                return None
+            first = min(sent[after], len(route.steps) - 1)
+            return OrderUpdate(route.snapshot(), update, first, released)
+
     def hold_waits(self, window: NodeWindow) -> list[Wait]:
         """A hold's `waiting_for`: empty once it is in force (active), else the windows
         before it at its node not yet passed (pending)."""
-        with self.lock:
+        with self._lock:
             return self.dispatch.hold_waits(window) if window.kind == "hold" else []
 
     def windows(self, node: NodeId | None = None, agv_id: str | None = None,
                 start: float | None = None, end: float | None = None) -> list[NodeWindow]:
         index = None if node is None else self.map.index(node)
-        with self.lock:
-            found = list(self.table.node_windows(index, agv_id, start, end))
+        with self._lock:
+            found = [replace(w) for w in self.table.node_windows(index, agv_id, start, end)]
         found.sort(key=lambda w: (w.start, w.node, w.id))
         return found
 
     def prune(self, before: float) -> int:
         """Forget every window that ended before `before`."""
-        with self.lock:
+        with self._lock:
             return self.table.prune(before)
 
 

@@ -54,11 +54,11 @@ class MapRegistry:
             if map_id is None:
                 map_id = next(f"map-{i}" for i in self._ids if f"map-{i}" not in self._fleets)
             if map_id in self._fleets:
-                raise Conflict(f"a map with id {map_id!r} already exists: DELETE it first "
-                               "or choose another id")
+                raise Conflict(f"a map with id {map_id!r} already exists",
+                               remedy="remove-map-or-rename")
             if len(self._fleets) >= self.max_maps:
                 raise LimitReached(f"the service already holds {self.max_maps} maps, the "
-                                   "limit: DELETE one first")
+                                   "limit", remedy="remove-a-map")
             fleet = Fleet(map_id, wmap, profile, self.cache, self.budget, self.max_agvs,
                           self.clock, execution=execution)
             self._fleets[map_id] = fleet
@@ -67,7 +67,7 @@ class MapRegistry:
     def get(self, map_id: str) -> Fleet:
         fleet = self._fleets.get(map_id)
         if fleet is None:
-            raise NotFound(f"no map {map_id!r}: GET /v1/maps lists the maps there are")
+            raise NotFound(f"no map {map_id!r}", remedy="list-maps")
         return fleet
 
     def remove(self, map_id: str) -> Fleet:

@@ -3,7 +3,7 @@ and how the search went."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 __all__ = ["PlanStats", "Route", "Step"]
@@ -69,6 +69,13 @@ class Route:
     order_updates: list[int] = field(default_factory=list)
     #: VDA 5050 orderId, set when the route is committed (one per route).
     order_id: str = ""
+
+    def snapshot(self) -> Route:
+        """A copy that later changes (re-timing, release) leave as it is, for readers
+        outside the fleet's lock."""
+        return replace(self, steps=list(self.steps), window_ids=list(self.window_ids),
+                       waiting_for=list(self.waiting_for),
+                       order_updates=list(self.order_updates))
 
     @property
     def start_window_begin(self) -> float:

@@ -6,9 +6,8 @@ from fastapi import APIRouter, Response, status
 
 from app.api.convert import agv_public, route_public, routed_agv_public
 from app.api.deps import AgvIdPath, FleetDep, resolve_node
-from app.api.errors import ApiProblem
 from app.api.openapi import problems
-from app.core import Fleet
+from app.core import Fleet, IdleAgv
 from app.core.fleet import Report
 from app.core.graph import NodeId
 from app.schemas import (
@@ -33,9 +32,7 @@ router = APIRouter(prefix="/v1/maps/{map_id}/agvs", tags=["agvs"])
     responses=problems(404, 422),
 )
 def list_agvs(fleet: FleetDep) -> AgvList:
-    with fleet.lock:
-        idle = list(fleet.idle.values())
-        routes = list(fleet.routes.values())
+    idle, routes = fleet.agvs()
     items = [agv_public(fleet, i) for i in idle] + [routed_agv_public(fleet, r) for r in routes]
     items.sort(key=lambda a: a.agv_id)
     return AgvList(items=items)
@@ -50,14 +47,10 @@ def list_agvs(fleet: FleetDep) -> AgvList:
     responses=problems(404, 422),
 )
 def get_agv(agv_id: AgvIdPath, fleet: FleetDep) -> AgvPublic:
-    with fleet.lock:
-        idle = fleet.idle.get(agv_id)
-        route = fleet.routes.get(agv_id)
-    if idle is not None:
-        return agv_public(fleet, idle)
-    if route is not None:
-        return routed_agv_public(fleet, route)
-    raise ApiProblem("not-found", f"AGV {agv_id!r} is not on map {fleet.map_id!r}")
+    agv = fleet.agv(agv_id)
+    if isinstance(agv, IdleAgv):
+        return agv_public(fleet, agv)
+    return routed_agv_public(fleet, agv)
 
 
 @router.put(
@@ -110,10 +103,8 @@ def remove_agv(agv_id: AgvIdPath, fleet: FleetDep) -> Response:
 def report_progress(agv_id: AgvIdPath, body: ProgressCreate,
                     fleet: FleetDep) -> ProgressPublic:
     node = None if body.node is None else resolve_node(fleet, body.node)
-    with fleet.lock:
-        report = fleet.report(agv_id, node, body.time, body.step,
-                              time_only=node is None)
-        return _report_public(fleet, report, node)
+    report = fleet.report(agv_id, node, body.time, body.step, time_only=node is None)
+    return _report_public(fleet, report, node)
 
 
 @router.post(
@@ -131,10 +122,9 @@ def report_progress(agv_id: AgvIdPath, body: ProgressCreate,
 )
 def report_delay(agv_id: AgvIdPath, body: DelayCreate, fleet: FleetDep) -> ProgressPublic:
     node = None if body.node is None else resolve_node(fleet, body.node)
-    with fleet.lock:
-        report = fleet.delay(agv_id, node, body.until)
-        return _report_public(fleet, report, fleet.map.node_ids[report.node]
-                              if report.node is not None else None)
+    report = fleet.delay(agv_id, node, body.until)
+    return _report_public(fleet, report, fleet.map.node_ids[report.node]
+                          if report.node is not None else None)
 
 
 def _report_public(fleet: Fleet, report: Report, node: NodeId | None) -> ProgressPublic:

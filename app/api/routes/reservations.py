@@ -8,9 +8,7 @@ from fastapi import APIRouter, Path, Query, Response, status
 
 from app.api.convert import reservation_public
 from app.api.deps import FleetDep, resolve_node
-from app.api.errors import ApiProblem
 from app.api.openapi import problems
-from app.core.reservations import NodeWindow
 from app.schemas import ReservationCreate, ReservationList, ReservationPublic
 from app.schemas.common import MAX_ABS_TIME
 
@@ -78,12 +76,7 @@ def create_hold(body: ReservationCreate, fleet: FleetDep,
     responses=problems(404, 422),
 )
 def get_reservation(reservation_id: ReservationIdPath, fleet: FleetDep) -> ReservationPublic:
-    with fleet.lock:
-        window = fleet.table.get(reservation_id)
-    if not isinstance(window, NodeWindow):
-        raise ApiProblem("not-found",
-                         f"no reservation {reservation_id!r} on map {fleet.map_id!r}")
-    return reservation_public(fleet, window)
+    return reservation_public(fleet, fleet.reservation(reservation_id))
 
 
 @router.delete(

@@ -16,7 +16,6 @@ from fastapi import APIRouter, Query, Response, status
 
 from app.api.convert import route_public
 from app.api.deps import AgvIdPath, FleetDep, StateDep, resolve_node
-from app.api.errors import ApiProblem
 from app.api.openapi import problems
 from app.core import UNSET, Fleet
 from app.core.route import Route
@@ -85,8 +84,7 @@ def plan_route(body: RouteCreate, fleet: FleetDep, response: Response) -> RouteP
     responses=problems(404, 422),
 )
 def list_routes(fleet: FleetDep) -> RouteList:
-    with fleet.lock:  # re-timing changes routes in place
-        return RouteList(items=[route_public(fleet, r) for r in fleet.routes.values()])
+    return RouteList(items=[route_public(fleet, r) for r in fleet.all_routes()])
 
 
 @router.get(
@@ -98,12 +96,7 @@ def list_routes(fleet: FleetDep) -> RouteList:
     responses=problems(404, 422),
 )
 def get_route(agv_id: AgvIdPath, fleet: FleetDep) -> RoutePublic:
-    with fleet.lock:
-        route = fleet.routes.get(agv_id)
-        if route is None:
-            raise ApiProblem("not-found",
-                             f"AGV {agv_id!r} has no route on map {fleet.map_id!r}")
-        return route_public(fleet, route)
+    return route_public(fleet, fleet.route(agv_id))
 
 
 @router.delete(
@@ -200,27 +193,8 @@ def get_route_order(
 ) -> OrderPublic | Response:
     maker = state.settings.vda_manufacturer if manufacturer is None else manufacturer
     serial = agv_id if serial_number is None else serial_number
-    with fleet.lock:
-        route = fleet.routes.get(agv_id)
-        if route is None:
-            raise ApiProblem("not-found",
-                             f"AGV {agv_id!r} has no route on map {fleet.map_id!r}")
-        sent = route.order_updates
-        if after_update is None:
-            if not sent:
-                sent.append(route.released_until)
-            return _order(fleet, route, 0, 0, route.released_until, maker, serial)
-        if after_update >= len(sent):
-            raise ApiProblem(
-                "not-found", f"update {after_update} of the order of AGV {agv_id!r} was "
-                f"never sent (updates sent: {len(sent)})")
-        update = after_update + 1
-        if update < len(sent):  # already sent: the same update again
-            released = sent[update]
-        elif route.released_until > sent[after_update]:
-            released = route.released_until
-            sent.append(released)
-        else:
-            return Response(status_code=status.HTTP_204_NO_CONTENT)
-        first = min(sent[after_update], len(route.steps) - 1)
-        return _order(fleet, route, update, first, released, maker, serial)
+    found = fleet.order_update(agv_id, after_update)
+    if found is None:
+        return Response(status_code=status.HTTP_204_NO_CONTENT)
+    return _order(fleet, found.route, found.update_id, found.first, found.released, maker,
+                  serial)
