@@ -26,10 +26,10 @@ from app.api.errors import install_error_handlers
 from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
 from app.api.openapi import TAGS, install_openapi
 from app.api.routes import agvs, clock, events, health, maps, reservations, routes, web
-from app.api.routes.health import VERSION
 from app.api.routes.web import STATIC_DIR
 from app.core import HeuristicCache, MapRegistry, PlanningBudget, VehicleProfile, grid_map
 from app.settings import Settings
+from app.version import VERSION
 
 __all__ = ["DEMO_MAP_ID", "app", "create_app"]
 

@@ -97,3 +97,17 @@ def test_movingai_file() -> None:
 def test_movingai_bad_header() -> None:
     with pytest.raises(InvalidMap, match="height"):
         parse_movingai("type octile\nmap\n..\n")
+
+
+def test_resolve_takes_a_client_s_spelling_of_a_node_id() -> None:
+    """`WarehouseMap.resolve`: the map's own id, exactly or `"12"` ↔ `12` (query strings
+    carry only text), on grids and graphs alike; unknown ids raise UnknownNode."""
+    grid = grid_map(3, 3)
+    assert [grid.resolve(x) for x in (5, "5", " 5 ")] == [5, 5, 5]
+    graph = WarehouseMap.from_specs(
+        [NodeSpec("12", 0.0, 0.0), NodeSpec(7, 1.0, 0.0)],
+        [ArcSpec("12", 7, 1.0, True)])
+    assert [graph.resolve(x) for x in ("12", 12, 7, "7")] == ["12", "12", 7, 7]
+    for bad in ("13", 99, "x" * 30):
+        with pytest.raises(UnknownNode):
+            graph.resolve(bad)

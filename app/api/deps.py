@@ -56,25 +56,9 @@ FleetDep = Annotated[Fleet, Depends(get_fleet)]
 
 
 def resolve_node(fleet: Fleet, raw: CoreNodeId) -> CoreNodeId:
-    """The map's own id for a node a client names: exactly, else `"12"` ↔ `12` (query
-    strings carry only text; JSON may carry either). Raises UnknownNode."""
-    wmap = fleet.map
-    if raw in wmap.index_of:
-        return raw
-    if isinstance(raw, str):
-        text = raw.strip()
-        if text in wmap.index_of:
-            return text
-        if len(text) <= 20:
-            try:
-                number = int(text)
-            except ValueError:
-                number = None
-            if number is not None and number in wmap.index_of:
-                return number
-    elif str(raw) in wmap.index_of:
-        return str(raw)
-    return wmap.node_ids[wmap.index(raw)]  # raises UnknownNode with the core's words
+    """The map's own id for a node a client names (`WarehouseMap.resolve`: exactly, else
+    `"12"` ↔ `12`). Raises UnknownNode."""
+    return fleet.map.resolve(raw)
 
 
 def not_found(detail: str) -> ApiProblem:

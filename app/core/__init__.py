@@ -1,10 +1,22 @@
 """The planner core: pure Python (no web framework), see docs/planning-model.md.
 
     maps        grids.grid_map, grids.load_movingai, graph.WarehouseMap.from_specs
-    kinematics  kinematics.VehicleProfile
-    table       reservations.ReservationTable (node and lane windows, safe intervals)
-    planning    planner.plan_route (sipp or paper, any heuristic), validated
-    state       fleet.Fleet (one map: plan+commit under a lock), registry.MapRegistry
+    kinematics  kinematics.VehicleProfile (arc and turn times), format_span
+    table       reservations.ReservationTable (node and lane windows, safe intervals,
+                each window's place in the passing order)
+    intervals   intervals: the interval and lane-window checks the search makes
+    planning    planner.plan_route (sipp or paper, any heuristic), validated:
+                request.PlanRequest (what one search is asked), search.astar (the generic
+                A*), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
+                (HeuristicCache, the exact tables), budget (limits and statistics hooks)
+    checking    validation.route_windows and find_conflicts (the §4 rules on a route)
+    routes      route.Route, route.Step, route.PlanStats
+    execution   execution.ExecutionModel (timetable or confirmed windows, re-timing one
+                route, back-filling the past), dispatch.Dispatcher (passing order,
+                release, holds pending or active, propagation)
+    state       fleet.Fleet (one map: plan+commit under its own lock, snapshots for
+                readers), registry.MapRegistry, events.EventLog
+    errors      errors: the exception tree
 """
 
 from app.core.budget import PlanningBudget

@@ -215,6 +215,27 @@ class WarehouseMap:
             raise UnknownNode(f"node {node_id!r} is not on this map")
         return found
 
+    def resolve(self, raw: NodeId) -> NodeId:
+        """The map's own id for a node as a client spells it: exactly, else `"12"` ↔ `12`
+        (query strings carry only text; JSON may carry either), spaces around it ignored.
+        Raises UnknownNode in `index`'s words."""
+        if raw in self.index_of:
+            return raw
+        if isinstance(raw, str):
+            text = raw.strip()
+            if text in self.index_of:
+                return text
+            if len(text) <= 20:  # int() of a huge string is slow; no node id is that long
+                try:
+                    number = int(text)
+                except ValueError:
+                    number = None
+                if number is not None and number in self.index_of:
+                    return number
+        elif str(raw) in self.index_of:
+            return str(raw)
+        return self.node_ids[self.index(raw)]
+
     def arc_between(self, tail: int, head: int) -> Arc | None:
         for a in self.out_arcs[tail]:
             if self.arcs[a].head == head:

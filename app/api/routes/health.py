@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
 from typing import Annotated
 
 from fastapi import APIRouter, Path
@@ -11,13 +10,10 @@ from app.api.deps import StateDep
 from app.api.errors import PROBLEM_TYPES, ApiProblem
 from app.api.openapi import problems
 from app.schemas import HealthPublic, ProblemTypePublic, ReadyPublic
+from app.version import VERSION
 
 router = APIRouter(tags=["operations"])
 
-try:
-    VERSION = version("agv-planner")
-except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
-    VERSION = "0.0.0"
 
 
 @router.get(
