@@ -70,7 +70,7 @@ def independent_check(fl: Fleet, routes: list[Route], profile: VehicleProfile | 
                       ) -> list[str]:
     """Kinematics of every route, then conflicts among them and the fleet's idle AGVs and
     holds, by the independent checker (tests/checker.py)."""
-    from checker import check_route_kinematics, find_conflicts
+    from tests.checker import check_route_kinematics, find_conflicts
 
     graph = plain_map(fl.map)
     prof = plain_profile(profile or fl.profile)

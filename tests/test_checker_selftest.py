@@ -400,3 +400,14 @@ def test_reference_unit_mapf() -> None:
     )
     assert check_route_kinematics(GRID8, UNIT, a) == []
     assert plan_and_check(GRID8, UNIT, 1, 8, None, others=[a]) == pytest.approx(9.0)
+
+
+def test_the_checker_has_one_import_path() -> None:
+    """Imported as `checker` and as `tests.checker` it would be two module objects (two
+    sets of constants and classes); every test takes it as `tests.checker`."""
+    import re
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    other = re.compile(r"^\s*(from checker import|import checker\b)", re.M)
+    assert [p.name for p in here.glob("*.py") if other.search(p.read_text())] == []

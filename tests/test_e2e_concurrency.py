@@ -12,11 +12,11 @@ import random
 import threading
 from typing import Any
 
-import checker
 import pytest
 from conftest import free_port, server_env, subprocess_server
 
 from app.client import AgvClient, ApiError
+from tests import checker
 
 THREADS = 8
 PER_THREAD = 20
