@@ -13,6 +13,7 @@ __all__ = [
     "MapId",
     "NodeId",
     "Time",
+    "absent",
 ]
 
 #: Times beyond this many seconds are refused: doubles lose the 1e-6 s tolerance there.
@@ -49,3 +50,9 @@ Heading = Annotated[
     Field(description="`N`/`E`/`S`/`W` on a grid (N towards row 0), or degrees "
           "counter-clockwise from +x (east) on any map."),
 ]
+
+
+def absent(value: object) -> bool:
+    """`Field(exclude_if=absent)`: a field that is left out of the body when it is None
+    (the schema keeps it, unlike a model serializer)."""
+    return value is None

@@ -2,17 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    SerializerFunctionWrapHandler,
-    model_serializer,
-)
+from pydantic import BaseModel, ConfigDict, Field
 
-from app.schemas.common import AgvId, NodeId, Time
+from app.schemas.common import AgvId, NodeId, Time, absent
 from app.schemas.routes import WaitPublic
 
 __all__ = ["ReservationCreate", "ReservationList", "ReservationPublic"]
@@ -55,21 +49,15 @@ class ReservationPublic(BaseModel):
     tNode: bool | None = Field(description="Routes only: stopped there.")
     start: float | None = Field(description="Held from (clearance included); null: always.")
     end: float | None = Field(description="Held until; null: no end.")
+    # Route and idle windows keep v1's shape: no `state`/`waiting_for` keys at all.
     state: Literal["pending", "active"] | None = Field(
-        None, description="Holds only: `pending` while windows ordered before it at its "
-        "node are not yet passed (it then moves along with them, keeping its length), "
-        "`active` once it is in force (`hold.active`). Null for route and idle windows.")
+        None, exclude_if=absent, description="Holds only: `pending` while windows ordered "
+        "before it at its node are not yet passed (it then moves along with them, keeping "
+        "its length), `active` once it is in force (`hold.active`). Absent on route and "
+        "idle windows.")
     waiting_for: list[WaitPublic] | None = Field(
-        None, description="Holds only: what a pending hold waits for (empty when active).")
-
-    @model_serializer(mode="wrap")
-    def _hold_fields_on_holds(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
-        # Route and idle windows keep v1's shape: no `state`/`waiting_for` keys at all.
-        out: dict[str, Any] = handler(self)
-        if self.kind != "hold":
-            out.pop("state", None)
-            out.pop("waiting_for", None)
-        return out
+        None, exclude_if=absent,
+        description="Holds only: what a pending hold waits for (empty when active).")
 
 
 class ReservationList(BaseModel):

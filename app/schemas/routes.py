@@ -4,15 +4,9 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    SerializerFunctionWrapHandler,
-    model_serializer,
-)
+from pydantic import BaseModel, ConfigDict, Field
 
-from app.schemas.common import AgvId, Heading, NodeId, Time
+from app.schemas.common import AgvId, Heading, NodeId, Time, absent
 
 __all__ = ["BlockedPublic", "PlanStatsPublic", "RouteCreate", "RouteList", "RoutePublic",
            "StepPublic", "WaitPublic"]
@@ -50,21 +44,19 @@ class RouteCreate(BaseModel):
 
 
 class WaitPublic(BaseModel):
-    """What a step waits for: the window of another holder before it at a node (or lane)."""
+    """What a step waits for: the window of another holder before it at a node (or lane).
+    Only the keys that apply are sent (`{"node", "agv_id"}` as the contract writes it, not
+    five keys with nulls)."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [{"node": 14, "agv_id": "AGV1"}]})
 
-    node: NodeId | None = None
-    lane: list[NodeId] | None = Field(None, description="`[from, to]` of the other's "
+    node: NodeId | None = Field(None, exclude_if=absent)
+    lane: list[NodeId] | None = Field(None, exclude_if=absent,
+                                      description="`[from, to]` of the other's "
                                       "traversal (timetable maps).")
-    agv_id: str | None = None
-    hold_id: str | None = None
-    closure_id: str | None = None
-
-    @model_serializer(mode="wrap")
-    def _only_given(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
-        # `{"node", "agv_id"}` as the contract writes it, not five keys with nulls.
-        return {k: v for k, v in handler(self).items() if v is not None}
+    agv_id: str | None = Field(None, exclude_if=absent)
+    hold_id: str | None = Field(None, exclude_if=absent)
+    closure_id: str | None = Field(None, exclude_if=absent)
 
 
 class BlockedPublic(BaseModel):
