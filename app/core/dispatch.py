@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, replace
 
 from app.core.events import EventLog
-from app.core.execution import ExecutionModel, StepBounds, retime_steps
+from app.core.execution import ExecutionModel, StepBounds, backfill, retime_steps
 from app.core.graph import WarehouseMap
 from app.core.kinematics import TIME_EPS
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
@@ -212,13 +212,19 @@ class Dispatcher:
             leave_after[route.delay[0]] = route.delay[1]
         return StepBounds(window_after, lane_after, leave_after), by
 
-    def retime(self, route: Route, fixed_arrival: float | None = None) -> bool:
-        """Re-time one route from its last reported step; whether anything changed."""
+    def retime(self, route: Route, report: tuple[float, int] | None = None) -> bool:
+        """Re-time one route from its last reported step; whether anything changed.
+        `report`: that step was just reported, reached at this time, the step reported
+        before it being this one; the steps between are then the past the report proves
+        (`execution.backfill`)."""
         bounds, by = self.bounds(route)
         r = route.reported
-        arrival = route.steps[r].atime if fixed_arrival is None else fixed_arrival
+        arrival = route.steps[r].atime if report is None else report[0]
         result = retime_steps(self.model, self.map, route.steps, route.start_heading,
                               route.start_window_begin, r, arrival, bounds)
+        if report is not None:
+            result.steps = backfill(self.model, self.map, result.steps, route.start_heading,
+                                    report[1], r)
         blocked_from = None if result.blocked is None else result.blocked[1]
         blocked_by: tuple[Wait, ...] = ()
         if result.blocked is not None:
@@ -260,11 +266,12 @@ class Dispatcher:
                 self.table.update(lane.id, start=prev.dtime, end=step.atime)
 
     def propagate(self, seeds: Iterable[str],
-                  first: Mapping[str, float] | None = None) -> list[str]:
-        """Re-time the seed routes (`first`: a reported arrival per AGV), then every route
-        (and pending hold) ordered after a window that moved, transitively. Returns the AGVs
-        whose timetables changed."""
-        pending = dict(first or {})
+                  reports: Mapping[str, tuple[float, int]] | None = None) -> list[str]:
+        """Re-time the seed routes (`reports`: per AGV just reported, its arrival and the
+        step reported before: see `retime`), then every route (and pending hold) ordered
+        after a window that moved — in the past a report proves too —, transitively.
+        Returns the AGVs whose timetables changed."""
+        pending = dict(reports or {})
         queue = deque(seeds)
         queued = set(queue)
         changed: list[str] = []

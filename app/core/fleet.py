@@ -14,7 +14,7 @@ from app.core.budget import PlanningBudget
 from app.core.dispatch import Dispatcher, Wait
 from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound
 from app.core.events import EventLog
-from app.core.execution import ExecutionModel, StepBounds, backfill, retime_steps
+from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile, format_span
@@ -375,22 +375,8 @@ class Fleet:
                 route.delay = None  # it left the node it was delayed at
             since, route.reported = route.reported, k
             retimed: list[str] = []
-            if time is not None and abs(float(time) - planned) > TIME_EPS:
-                first = {agv_id: float(time)}
-                retimed = self.dispatch.propagate([agv_id], first)
-            if time is not None:
-                past = backfill(self.execution, self.map, route.steps, route.start_heading,
-                                since, k)
-                if past != route.steps:
-                    before = self.dispatch.spans_of(route)
-                    route.steps = past
-                    self.dispatch.rewrite_windows(route)
-                    # A window it held longer than planned (it left late) pushes what
-                    # comes after it there, a pending hold first of all.
-                    pushed = self.dispatch.pushed_by(route, before)
-                    if pushed:
-                        retimed += [a for a in self.dispatch.propagate(pushed)
-                                    if a not in retimed]
+            if time is not None:  # a late or early report, and the past it proves
+                retimed = self.dispatch.propagate([agv_id], {agv_id: (float(time), since)})
             released = self._free_passed(route)
             self.events.append("progress", {"agv_id": agv_id, "node": node,
                                             "time": time, "step": k,
@@ -493,11 +479,12 @@ class Fleet:
             stop = math.inf if until is None else float(until)
             now = self.map_time
             late = 0.0
-            first: dict[str, float] = {}
+            first: dict[str, tuple[float, int]] = {}
             if k > route.reported:  # it stopped at a released step it had not reported
                 arrival = max(route.steps[k].atime, now)
                 route.reported = k
-                first[agv_id] = arrival
+                # Its arrival there is the service's guess, not a report: no past to set.
+                first[agv_id] = (arrival, k)
             dtime = route.steps[k].dtime
             if dtime is not None and math.isfinite(stop):
                 late = max(0.0, stop - dtime)
