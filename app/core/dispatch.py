@@ -58,6 +58,20 @@ def _order(window: NodeWindow | LaneWindow) -> float:
     return window.order
 
 
+def _ordered(a: NodeWindow, b: NodeWindow) -> bool:
+    """Whether `a` comes before `b` in their node's passing order: by the order they took
+    when added, never by their current times (a re-timing may move a window past the next
+    one before it pushes that one on) — except that an idle AGV standing on the node while
+    the other window is open comes first, wherever it was added: it is there."""
+    if a.holder == b.holder:
+        return False
+    if a.kind == "idle" and a.start < b.end - TIME_EPS:
+        return True
+    if b.kind == "idle" and b.start < a.end - TIME_EPS:
+        return False
+    return _order(a) < _order(b)
+
+
 def _wait_for(window: NodeWindow) -> Wait:
     if window.kind == "hold":
         return Wait(window.node, None, None, window.id)
@@ -78,23 +92,11 @@ class Dispatcher:
 
     # -- the order at one node --------------------------------------------------------------
     def before(self, window: NodeWindow) -> list[NodeWindow]:
-        """Windows of other holders ordered before this one at its node: by the order they
-        took when added, never by their current times (a re-timing may move a window past
-        the next one before it pushes that one on). An idle AGV that stands on the node
-        while this window is open counts as before, wherever it was added: it is there."""
-        assert window.order is not None
-        return [w for w in self.table.node_windows(node=window.node)
-                if w.holder != window.holder and (
-                    _order(w) < window.order
-                    or (w.kind == "idle" and w.start < window.end - TIME_EPS))]
+        """Windows of other holders ordered before this one at its node (`_ordered`)."""
+        return [w for w in self.table.node_windows(node=window.node) if _ordered(w, window)]
 
     def after(self, window: NodeWindow) -> list[NodeWindow]:
-        assert window.order is not None
-        return [w for w in self.table.node_windows(node=window.node)
-                if w.holder != window.holder and (
-                    (_order(w) > window.order and not (
-                        w.kind == "idle" and w.start < window.end - TIME_EPS))
-                    or (window.kind == "idle" and w.end > window.start + TIME_EPS))]
+        return [w for w in self.table.node_windows(node=window.node) if _ordered(window, w)]
 
     def passed(self, window: NodeWindow) -> bool:
         """Route windows leave the table once passed; holds and idle windows pass with

@@ -245,7 +245,6 @@ class Fleet:
                       held_from=old.held_from, reported=old.reported,
                       released_until=old.released_until, delay=old.delay,
                       order_updates=list(old.order_updates), order_id=old.order_id)
-        route.stats.planning_ms = tail.stats.planning_ms
         if dry_run:
             return route
         for window_id in old.window_ids:
