@@ -818,3 +818,20 @@ def test_a_late_report_keeps_the_whole_timetable_drivable() -> None:
     assert steps_of(fl, "Y")[0] == (5, 0.0, 2.5)
     assert check_route_kinematics(plain_map(fl.map), plain_profile(fl.profile),
                                   plain_route(fl.map, fl.routes["Y"])) == []
+
+
+def test_a_pending_hold_comes_into_force_once_with_its_event() -> None:
+    """A hold placed behind a route's window at its node is pending until the route has
+    confirmed leaving it; then `hold.active`, once."""
+    fl = exec_fleet(core_grid_map(1, 3), UNIT_PROFILE, "confirmed")
+    fl.plan("Y", 1, 3, 0.0, None)
+    hold = fl.add_hold("crew", 2, 5.0, 8.0)
+    assert [w.hold_id for w in fl.hold_waits(hold)] == [None]  # Y's window at 2
+    fl.report("Y", 2, time=1.0, step=1)
+    assert fl.hold_waits(hold) != []
+    fl.report("Y", 3, time=2.0, step=2)
+    assert fl.hold_waits(hold) == []
+    fl.advance_clock(3.0)
+    events = [e.type for e in fl.events.since(0) or []]
+    assert events.count("hold.active") == 1
+    assert events.index("hold.active") > events.index("hold.added")

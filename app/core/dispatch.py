@@ -88,6 +88,7 @@ class Dispatcher:
         self.routes = routes
         self.events = events
         self.clock = clock  # the map's clock (latest reported time)
+        #: Every direct hold by id (the fleet adds them): whether it is still pending.
         self.hold_pending: dict[str, bool] = {}
 
     # -- the order at one node --------------------------------------------------------------
@@ -182,12 +183,14 @@ class Dispatcher:
                 self.events.append("route.advanced", {
                     "agv_id": route.agv_id, "released_until": route.released_until,
                     "waiting_for": [w.public(self.map) for w in route.waiting_for]})
-        for w in list(self.table.node_windows()):
-            if w.kind != "hold":
+        # The holds only, not every window of the table (this runs after every report).
+        for hold_id, was in list(self.hold_pending.items()):
+            w = self.table.get(hold_id)
+            if not isinstance(w, NodeWindow):  # gone with its holder, or pruned
+                del self.hold_pending[hold_id]
                 continue
             pending = bool(self.hold_waits(w))
-            was = self.hold_pending.get(w.id)
-            self.hold_pending[w.id] = pending
+            self.hold_pending[hold_id] = pending
             if was and not pending:
                 self.events.append("hold.active", replace(w))
 

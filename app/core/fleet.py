@@ -591,9 +591,10 @@ class Fleet:
                 )
             window = NodeWindow(self.table.next_id(), "hold", holder, index, start, stop)
             self.table.add(window)
+            self.dispatch.hold_pending[window.id] = bool(self.dispatch.hold_waits(window))
             self.events.append("hold.added", replace(window))
             self.dispatch.release_all()
-            return window
+            return replace(window)
 
     def remove_hold(self, window_id: str) -> NodeWindow:
         with self._lock:
