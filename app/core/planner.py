@@ -18,7 +18,7 @@ from app.core.heuristics import HEURISTICS, HeuristicCache
 from app.core.kinematics import TIME_EPS, VehicleProfile
 from app.core.paper import PaperEnvironment
 from app.core.request import PlanRequest
-from app.core.reservations import ReservationTable
+from app.core.reservations import NodeWindow, ReservationTable
 from app.core.route import PlanStats, Route
 from app.core.search import NoPath, astar
 from app.core.sipp import SippEnvironment
@@ -85,9 +85,9 @@ def plan_route(
                 "end) wall the goal off; release or move one of them first"
             )
 
-    if any(w.holder != agv_id and w.hi == math.inf for w in table.node_windows(node=goal)):
-        # Someone holds the goal for good: parking there (which is for good too) can never
-        # fit, so say so at once instead of searching every state first.
+    if _held_for_good(table, goal, agv_id) is not None:
+        # Parking at the goal (for good too) can never fit: say so at once instead of
+        # searching every state first.
         raise NoRoute(_no_route_detail(wmap, table, agv_id, start, goal, algorithm))
     counter = BudgetedCounter(budget, probe)
     table_h, warm = cache.get(wmap, profile, heuristic, goal)
@@ -144,16 +144,21 @@ def _reachable(
     return False
 
 
+def _held_for_good(table: ReservationTable, node: int, agv_id: str) -> NodeWindow | None:
+    """A window of someone else's at the node with no end, if there is one."""
+    return next((w for w in table.node_windows(node=node)
+                 if w.holder != agv_id and w.hi == math.inf), None)
+
+
 def _no_route_detail(
     wmap: WarehouseMap, table: ReservationTable, agv_id: str, start: int, goal: int,
     algorithm: str,
 ) -> str:
     name_s, name_g = wmap.node_ids[start], wmap.node_ids[goal]
-    forever = [w for w in table.node_windows(node=goal)
-               if w.holder != agv_id and w.hi == math.inf]
-    if forever:
+    forever = _held_for_good(table, goal, agv_id)
+    if forever is not None:
         return (f"no conflict-free route from {name_s!r} to {name_g!r}: the goal is held with "
-                f"no end by {forever[0].holder!r} ({forever[0].kind}); release it first")
+                f"no end by {forever.holder!r} ({forever.kind}); release it first")
     hint = "" if algorithm == "sipp" else " by the paper's rules (try algorithm 'sipp')"
     return (f"no conflict-free route from {name_s!r} to {name_g!r}{hint}: the goal cannot be "
             "reached, or not parked at for good, given the map and the windows already held")

@@ -1169,7 +1169,7 @@
           const others = ((r.data && r.data.retimed) || []).filter((a) => a !== id);
           toast(until === null ? `${id} broke down at node ${r.data.node}` : `${id} cannot leave node ${r.data.node} before ${fmtT(until)}${others.length ? `: re-timed ${others.join(', ')}` : ''}`);
           S.delayOpen = null;
-          await refreshRoutes([id, ...others]);
+          await refreshRoutes(others); // its own route came with the answer
           await refreshAgvs([id, ...others]);
           redraw('action');
           break;
