@@ -37,12 +37,13 @@ def _time(t: float) -> float | None:
     return None if math.isinf(t) else t
 
 
-def vehicle_public(profile: VehicleProfile, length: float | None = None) -> VehiclePublic:
+def vehicle_public(profile: VehicleProfile, length: float) -> VehiclePublic:
+    """The vehicle as the map answers it; `length` is the map's execution model's (its
+    default, 2·v·c, is set there)."""
     return VehiclePublic(speed=profile.speed, acceleration=profile.acceleration,
                          deceleration=profile.deceleration,
                          rotation_time=profile.rotation_time, clearance=profile.clearance,
-                         length=2 * profile.speed * profile.clearance if length is None
-                         else length)
+                         length=length)
 
 
 def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
