@@ -20,11 +20,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
-
-from serving import ServiceProcess, free_port  # noqa: E402
 
 from app.client import AgvClient  # noqa: E402
+from tests.support.serving import ServiceProcess, free_port  # noqa: E402
 
 MAP = "paper-8x8"
 

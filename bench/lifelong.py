@@ -20,7 +20,7 @@ timetable instead (leave each step at its `dtime`, or later when delayed): the o
 422 for them, progress falls back to `{"node"}` on a 422 for `time`/`step`, and delays are
 not reported when the server has no delay endpoint; the output lists every fallback.
 
-The executed trajectories are checked with `tests/checker.py` (robots' actual arrival and
+The executed trajectories are checked with `tests/support/checker.py` (robots' actual arrival and
 departure times, one route per errand, clearance 0.5 confirmed / 1.0 timetable unless
 --check-clearance); deadlocks are cycles of `waiting_for` and stretches of 10+ simulated
 seconds in which no robot moves while some have work (a run frozen for --freeze-stop
@@ -63,7 +63,7 @@ from lifelong_sim import (  # noqa: E402
     quarter_turns,
 )
 
-from tests.serving import ServiceProcess, free_port  # noqa: E402
+from tests.support.serving import ServiceProcess, free_port  # noqa: E402
 
 MAP_ID = "lorr"
 FREEZE_S = 10.0          # no robot moves this long while some have work: a deadlock

@@ -2,7 +2,7 @@
 project's terms, its delay model, executed histories as routes, and the checks.
 
 No HTTP here and nothing from `app`: the executed trajectories are checked with the
-project's independent checker (`tests/checker.py`), grouped by node and lane so that tens of
+project's independent checker (`tests/support/checker.py`), grouped by node and lane so that tens of
 thousands of windows stay fast (the checker's own `find_conflicts` compares every pair).
 """
 
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from tests.checker import (  # noqa: E402
+from tests.support.checker import (  # noqa: E402
     Profile,
     check_route_kinematics,
     grid_map,
@@ -270,7 +270,7 @@ def check_executed(inst: Instance, clearance: float, rotation_time: float,
                    start_headings: Sequence[str | None], max_messages: int = 20
                    ) -> dict[str, Any]:
     """§4 conflicts between the executed routes (and idle holders) and §2 kinematics of
-    each, with `tests/checker.py`'s windows and comparisons, grouped by node and lane."""
+    each, with `tests/support/checker.py`'s windows and comparisons, grouped by node and lane."""
     profile = Profile(v=1.0, a=None, d=None, t_r=rotation_time, c=clearance)
     nodes, lanes = holder_windows(profile, routes, holders)
     by_node: dict[Any, list[tuple[str, float, float, str]]] = {}

@@ -248,7 +248,7 @@ def sec_lifelong(runs: list[dict[str, Any]]) -> str:
         "route from where it stands, a 409 retried 1 s later and the task given back after "
         "three), its delay model (our generator, its distributions and seed); robots drive "
         "eagerly within `released_until` and report every node; one action = 1 s = 10 ticks. "
-        "Executed trajectories checked by tests/checker.py (clearance 0.5 confirmed, 1.0 "
+        "Executed trajectories checked by tests/support/checker.py (clearance 0.5 confirmed, 1.0 "
         "timetable). *tasks travelled / in place*: tasks whose errand lay elsewhere / at the "
         "cell where the robot stood (each costs one wait action, as LoRR checks errands after "
         "an action). *start-kit*: the LoRR start-kit's default planner on this instance "

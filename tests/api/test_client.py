@@ -1,0 +1,110 @@
+"""The typed client (app/client.py), sync over FastAPI's TestClient and async over ASGI:
+one method per operation, typed results, ApiError carrying the problem+json."""
+
+from __future__ import annotations
+
+import asyncio
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from app.client import AgvClient, ApiError, AsyncAgvClient
+from app.schemas import MapCreate, RoutePublic
+from tests.support.apps import make_app
+
+
+def test_sync_client_covers_the_operations() -> None:
+    with TestClient(make_app()) as http, AgvClient(http=http) as agv:
+        assert agv.healthz().status == "ok" and agv.readyz().maps == 1
+        created = agv.create_map(MapCreate.model_validate(
+            {"id": "c", "grid": {"rows": 4, "cols": 4}}))
+        assert created.id == "c" and [m.id for m in agv.list_maps()] == ["paper-8x8", "c"]
+        assert agv.get_map("c", geometry=True).nodes
+        route = agv.plan_route("c", "A", 1, 4, start_time=0.0, start_heading="E")
+        assert isinstance(route, RoutePublic) and route.arrival_time == 3.5
+        dry = agv.plan_route("c", "B", 13, 16, start_time=0.0, dry_run=True)
+        assert dry.steps[-1].node == 16 and agv.list_routes("c") == [route]
+        assert agv.get_route("c", "A") == route
+        windows = agv.list_reservations("c", agv_id="A")
+        assert [w.node for w in windows] == [1, 2, 3, 4]
+        assert agv.list_reservations("c", node=4, start=0.0, end=10.0)[0].agv_id == "A"
+        hold = agv.create_hold("c", "crew", 16, 0.0, 9.0)
+        assert agv.get_reservation("c", hold.id) == hold
+        agv.delete_hold("c", hold.id)
+        progress = agv.report_progress("c", "A", node=3)
+        assert progress.node == 3 and progress.released >= 2
+        assert agv.report_progress("c", "A", time=100.0).time == 100.0
+        idle = agv.set_agv_idle("c", "I", 9, heading="N", since=1.0)
+        assert idle.state == "idle" and agv.get_agv("c", "I") == idle
+        assert {a.agv_id for a in agv.list_agvs("c")} == {"A", "I"}
+        agv.remove_agv("c", "I")
+        agv.release_route("c", "A")
+        assert agv.list_routes("c") == []
+        agv.delete_map("c")
+        with pytest.raises(ApiError) as caught:
+            agv.get_map("c")
+        assert caught.value.status == 404 and caught.value.kind == "not-found"
+
+
+def test_api_error_carries_the_problem() -> None:
+    with TestClient(make_app()) as http, AgvClient(http=http) as agv:
+        agv.plan_route("paper-8x8", "A", 1, 8, start_time=0.0)
+        with pytest.raises(ApiError) as caught:
+            agv.plan_route("paper-8x8", "B", 2, 8, start_time=0.0)
+        e = caught.value
+        assert e.status == 409 and e.type == "/problems/no-route" and e.kind == "no-route"
+        assert "'A'" in e.detail and e.problem.instance == "/v1/maps/paper-8x8/routes"
+        with pytest.raises(ApiError) as caught:
+            agv.create_map({"grid": {"rows": 0, "cols": 1}})
+        assert caught.value.errors[0]["loc"] == ["body", "grid", "rows"]
+
+
+def test_api_key_is_sent() -> None:
+    with TestClient(make_app(api_keys="k")) as http:
+        with pytest.raises(ApiError) as caught:
+            AgvClient(http=http).list_maps()
+        assert caught.value.status == 401
+    with TestClient(make_app(api_keys="k")) as http:
+        assert AgvClient(http=http, api_key="k").list_maps()[0].id == "paper-8x8"
+
+
+def test_a_non_problem_error_still_raises() -> None:
+    def handler(request: httpx.Request) -> httpx.Response:
+        return httpx.Response(502, text="bad gateway")
+
+    http = httpx.Client(transport=httpx.MockTransport(handler), base_url="http://x")
+    with pytest.raises(ApiError) as caught:
+        AgvClient(http=http).healthz()
+    assert caught.value.status == 502 and "bad gateway" in caught.value.detail
+
+
+def test_async_client() -> None:
+    async def main() -> None:
+        transport = httpx.ASGITransport(app=make_app())
+        async with httpx.AsyncClient(transport=transport, base_url="http://t") as http:
+            agv = AsyncAgvClient(http=http)
+            assert (await agv.healthz()).status == "ok"
+            assert (await agv.readyz()).maps == 1
+            await agv.create_map({"id": "a", "grid": {"rows": 2, "cols": 2}})
+            assert len(await agv.list_maps()) == 2
+            assert (await agv.get_map("a", geometry=True)).blocked_nodes == []
+            route = await agv.plan_route("a", "A", 1, 2, start_time=0.0)
+            assert route.arrival_time == 1.5 and await agv.list_routes("a") == [route]
+            assert await agv.get_route("a", "A") == route
+            windows = await agv.list_reservations("a")
+            assert await agv.get_reservation("a", windows[0].id) == windows[0]
+            hold = await agv.create_hold("a", "crew", 4, 0.0, None)
+            await agv.delete_hold("a", hold.id)
+            assert (await agv.report_progress("a", "A", node=2)).released >= 1
+            idle = await agv.set_agv_idle("a", "I", 3)
+            assert await agv.get_agv("a", "I") == idle and len(await agv.list_agvs("a")) == 2
+            await agv.remove_agv("a", "I")
+            await agv.release_route("a", "A")
+            with pytest.raises(ApiError) as caught:
+                await agv.plan_route("a", "X", 1, 9)
+            assert caught.value.kind == "unknown-node"
+            await agv.delete_map("a")
+            await agv.aclose()
+
+    asyncio.run(main())
