@@ -19,10 +19,10 @@ from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, replace
 
+from app.core.conflicts import TIME_EPS
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, backfill, retime_steps
 from app.core.graph import WarehouseMap
-from app.core.kinematics import TIME_EPS
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route
 

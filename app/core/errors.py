@@ -18,6 +18,8 @@ The API layer maps each one to an HTTP problem type; the core never knows about 
 
 from __future__ import annotations
 
+import math
+
 __all__ = [
     "AgvBound",
     "Conflict",
@@ -31,6 +33,7 @@ __all__ = [
     "PlanningBudgetExceeded",
     "RouteRejected",
     "UnknownNode",
+    "format_span",
 ]
 
 
@@ -93,3 +96,10 @@ class PlanningBudgetExceeded(CoreError):
         super().__init__(detail)
         self.expanded = expanded
         self.elapsed_ms = elapsed_ms
+
+
+def format_span(start: float, end: float) -> str:
+    """A window's times for a message: "[12.5, 30] s", with −∞ (always) and ∞ (no end)."""
+    lo = "−∞" if start == -math.inf else f"{start:.6g}"
+    hi = "∞" if end == math.inf else f"{end:.6g}"
+    return f"[{lo}, {hi}] s"

@@ -20,9 +20,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from app.core.conflicts import TIME_EPS
 from app.core.errors import InvalidProfile
 from app.core.graph import WarehouseMap
-from app.core.kinematics import TIME_EPS, VehicleProfile, turn_angle
+from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
 from app.core.route import Step
 
 __all__ = ["MODES", "ExecutionModel", "Retimed", "StepBounds", "backfill", "retime_steps"]
@@ -69,12 +70,12 @@ class ExecutionModel:
         if not self.confirmed:
             return p.clearance
         lengths = [a.length for a in wmap.arcs] or [1.0]
-        shortest = max(min(lengths), 1e-9)
+        shortest = max(min(lengths), LENGTH_EPS)
         longest_time = max((p.arc_time(x, True, True) or 0.0) for x in set(lengths))
         turn = 2 * p.rotation_time  # a 180° turn at a node in between
-        lag_arcs = max(1, math.ceil(self.length / shortest - 1e-9))
+        lag_arcs = max(1, math.ceil(self.length / shortest - LENGTH_EPS))
         brake = p.accel_distance + p.decel_distance
-        lead_arcs = 1 if shortest + 1e-12 >= brake else 1 + math.ceil(brake / shortest)
+        lead_arcs = 1 if shortest + LENGTH_EPS >= brake else 1 + math.ceil(brake / shortest)
         lead = lead_arcs * longest_time + (lead_arcs - 1) * turn + p.decel_time_extra
         lag = lag_arcs * longest_time + (lag_arcs - 1) * turn
         return max(p.clearance, lead, lag)
@@ -90,7 +91,7 @@ class ExecutionModel:
         x, y = wmap.xs[steps[k].node], wmap.ys[steps[k].node]
         for m in range(k + 1, len(steps)):
             n = steps[m].node
-            if math.hypot(wmap.xs[n] - x, wmap.ys[n] - y) >= self.length - 1e-9:
+            if math.hypot(wmap.xs[n] - x, wmap.ys[n] - y) >= self.length - LENGTH_EPS:
                 return m
         return None
 

@@ -11,13 +11,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from app.core.budget import PlanningBudget
+from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
-from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound
+from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound, format_span
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
-from app.core.kinematics import TIME_EPS, VehicleProfile, format_span
+from app.core.kinematics import VehicleProfile
 from app.core.planner import plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step

@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 
 from app.core.errors import InvalidMap, InvalidRequest, UnknownNode
-from app.core.kinematics import STRAIGHT_DEGREES, turn_angle
+from app.core.kinematics import LENGTH_EPS, STRAIGHT_DEGREES, turn_angle
 
 __all__ = ["GRID_HEADINGS", "Arc", "ArcSpec", "NodeId", "NodeSpec", "WarehouseMap"]
 
@@ -25,7 +25,6 @@ NodeId = int | str
 
 #: Grid headings by name, degrees counter-clockwise from +x (east). N points to row 0.
 GRID_HEADINGS: dict[str, float] = {"E": 0.0, "N": 90.0, "W": 180.0, "S": 270.0}
-_LENGTH_SLACK = 1e-9
 _MAP_UIDS = itertools.count(1)  # never reused, unlike id()
 
 
@@ -102,8 +101,8 @@ class WarehouseMap:
         ]
         self.lane_count = 1 + max((arc.lane for arc in self.arcs), default=-1)
         self.axis_aligned = all(
-            abs(self.xs[a.tail] - self.xs[a.head]) < 1e-9
-            or abs(self.ys[a.tail] - self.ys[a.head]) < 1e-9
+            abs(self.xs[a.tail] - self.xs[a.head]) < LENGTH_EPS
+            or abs(self.ys[a.tail] - self.ys[a.head]) < LENGTH_EPS
             for a in self.arcs
         )
         self.min_arc_length = min((a.length for a in self.arcs), default=math.inf)
@@ -139,7 +138,7 @@ class WarehouseMap:
 
         def add(tail: int, head: int, length: float) -> None:
             if (tail, head) in seen:
-                if abs(seen[(tail, head)] - length) > 1e-9:
+                if abs(seen[(tail, head)] - length) > LENGTH_EPS:
                     raise InvalidMap(
                         f"arc {ids[tail]!r} → {ids[head]!r} is given twice with different "
                         f"lengths ({seen[(tail, head)]} and {length})"
@@ -175,7 +174,7 @@ class WarehouseMap:
                     f"arc {link.source!r} → {link.target!r}: length must be positive, got "
                     f"{link.length}"
                 )
-            if length < straight - _LENGTH_SLACK:
+            if length < straight - LENGTH_EPS:
                 raise InvalidMap(
                     f"arc {link.source!r} → {link.target!r}: length {length} is shorter "
                     f"than the straight line between its nodes ({straight:.6g}); give at least that"

@@ -28,12 +28,11 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from app.core.graph import WarehouseMap
-from app.core.kinematics import VehicleProfile, turn_angle
+from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
 
 __all__ = ["COUNT_UNREACHABLE", "HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
 
 HEURISTICS = ("exact", "paper", "manhattan", "euclidean")
-_AXIS_EPS = 1e-9
 _COUNT_NUDGE = 1e-6
 COUNT_UNREACHABLE = 65535  # the largest value of an unsigned 16-bit count
 
@@ -103,11 +102,11 @@ def _coordinate_values(
     # paper, eq. (11): straight when aligned, else at least one stop and a 90° turn.
     turn = profile.rotation(90.0)
     used = "paper"
-    if wmap.min_arc_length + 1e-12 >= profile.accel_distance + profile.decel_distance:
+    if wmap.min_arc_length + LENGTH_EPS >= profile.accel_distance + profile.decel_distance:
         turn += profile.accel_time_extra + profile.decel_time_extra
     else:
         used = "paper (without braking terms: some arcs are shorter than L_a + L_d)"
-    aligned = (dx < _AXIS_EPS) | (dy < _AXIS_EPS)
+    aligned = (dx < LENGTH_EPS) | (dy < LENGTH_EPS)
     return np.where(aligned, (dx + dy) / v, (dx + dy) / v + turn), used
 
 

@@ -7,25 +7,22 @@ departure that clears the whole run, with no trial-and-error over candidate time
 
 from __future__ import annotations
 
-import math
 from bisect import bisect_left
 
-__all__ = [
-    "Span", "intersect", "lane_forbidden", "shifted", "subtract_covered", "subtract_open",
-    "union",
-]
+from app.core.conflicts import TIME_EPS
+
+__all__ = ["Span", "intersect", "shifted", "subtract_covered", "subtract_open", "union"]
 
 Span = tuple[float, float]
-_SLACK = 1e-9  # float noise: an interval this much "inverted" is a single instant
 
 
 def shifted(los: list[float], his: list[float], offset: float, lo: float, hi: float
             ) -> list[Span]:
     """The intervals [los[i] − offset, his[i] − offset] that meet [lo, hi]."""
     out: list[Span] = []
-    for i in range(bisect_left(his, lo + offset - _SLACK), len(los)):
+    for i in range(bisect_left(his, lo + offset - TIME_EPS), len(los)):
         a = los[i] - offset
-        if a > hi + _SLACK:
+        if a > hi + TIME_EPS:
             break
         out.append((a, his[i] - offset))
     return out
@@ -41,7 +38,7 @@ def intersect(a: list[Span], b: list[Span]) -> list[Span]:
         b_lo, b_hi = b[j]
         lo = a_lo if a_lo > b_lo else b_lo
         hi = a_hi if a_hi < b_hi else b_hi
-        if hi >= lo - _SLACK:
+        if hi >= lo - TIME_EPS:
             out.append((lo, hi if hi > lo else lo))
         if a_hi < b_hi:
             i += 1
@@ -79,7 +76,7 @@ def union(a: list[Span], b: list[Span]) -> list[Span]:
         return a
     out: list[Span] = []
     for lo, hi in sorted(a + b):
-        if out and lo <= out[-1][1] + _SLACK:
+        if out and lo <= out[-1][1] + TIME_EPS:
             if hi > out[-1][1]:
                 out[-1] = (out[-1][0], hi)
         else:
@@ -111,18 +108,3 @@ def subtract_covered(a: list[Span], covered: list[Span], eps: float) -> list[Spa
         if cur <= hi and (not cut or hi - cur > eps):
             out.append((cur, hi))
     return a if out == a else out  # the same list when nothing was cut
-
-
-def lane_forbidden(
-    w_start: float, w_end: float, same_direction: bool, enter: float, leave: float
-) -> Span | None:
-    """Departures t for which running a lane over [t+enter, t+leave] conflicts with another
-    vehicle's window [w_start, w_end] on it: head-on if opposite, overtaking if the same
-    direction (entering after it but leaving before, or the other way round)."""
-    if not same_direction:
-        lo, hi = w_start - leave, w_end - enter
-    elif leave - enter < w_end - w_start:
-        lo, hi = w_start - enter, w_end - leave  # we would pass it
-    else:
-        lo, hi = w_end - leave, w_start - enter  # it would pass us
-    return (lo, hi) if hi > lo and not math.isnan(hi - lo) else None

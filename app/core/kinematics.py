@@ -10,21 +10,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from app.core.conflicts import TIME_EPS
 from app.core.errors import InvalidProfile
 
-__all__ = ["STRAIGHT_DEGREES", "TIME_EPS", "VehicleProfile", "format_span", "turn_angle"]
+__all__ = ["LENGTH_EPS", "STRAIGHT_DEGREES", "VehicleProfile", "turn_angle"]
 
-#: Tolerance of every time comparison (§4).
-TIME_EPS = 1e-6
+#: Lengths (m) this close count as equal: float noise of coordinates and sums.
+LENGTH_EPS = 1e-9
 #: A change of heading under this many degrees counts as straight on (§1).
 STRAIGHT_DEGREES = 1.0
-
-
-def format_span(start: float, end: float) -> str:
-    """A window's times for a message: "[12.5, 30] s", with −∞ (always) and ∞ (no end)."""
-    lo = "−∞" if start == -math.inf else f"{start:.6g}"
-    hi = "∞" if end == math.inf else f"{end:.6g}"
-    return f"[{lo}, {hi}] s"
 
 
 def turn_angle(heading_from: float, heading_to: float) -> float:
@@ -108,15 +102,15 @@ class VehicleProfile:
         """
         v = self.speed
         if start_stopped and end_stopped:
-            if length + 1e-12 >= self.accel_distance + self.decel_distance:
+            if length + LENGTH_EPS >= self.accel_distance + self.decel_distance:
                 return length / v + self.accel_time_extra + self.decel_time_extra
             return self._triangular_time(length)
         if start_stopped:
-            if length + 1e-12 < self.accel_distance:
+            if length + LENGTH_EPS < self.accel_distance:
                 return None
             return length / v + self.accel_time_extra
         if end_stopped:
-            if length + 1e-12 < self.decel_distance:
+            if length + LENGTH_EPS < self.decel_distance:
                 return None
             return length / v + self.decel_time_extra
         return length / v

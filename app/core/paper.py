@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
+from app.core.conflicts import lane_conflict
 from app.core.kinematics import turn_angle
 from app.core.request import PlanRequest, RequestEnvironment
-from app.core.reservations import overlaps
 from app.core.route import Step
 from app.core.search import Successor
 
@@ -79,8 +79,9 @@ class PaperEnvironment(RequestEnvironment):
                     break
             if t == math.inf:
                 continue
+            # The paper checks opposite conflicts only (overtaking is left to validation).
             if any(
-                w.direction != arc.direction and overlaps(w.start, w.end, g, t)
+                lane_conflict(g, t, arc.direction, w.start, w.end, w.direction) == "head-on"
                 for w in self.table.lane_blockers(arc.lane, g, t, exclude=self.agv)
             ):
                 continue

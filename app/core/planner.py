@@ -11,11 +11,12 @@ import math
 from typing import Any
 
 from app.core.budget import BudgetedCounter, PlanningBudget
+from app.core.conflicts import TIME_EPS
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected
 from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HEURISTICS, HeuristicCache
-from app.core.kinematics import TIME_EPS, VehicleProfile
+from app.core.kinematics import VehicleProfile
 from app.core.paper import PaperEnvironment
 from app.core.request import PlanRequest
 from app.core.reservations import NodeWindow, ReservationTable

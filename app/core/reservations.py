@@ -10,22 +10,16 @@ from __future__ import annotations
 
 import itertools
 import math
-from bisect import bisect_right
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 from sortedcontainers import SortedKeyList
 
-from app.core.kinematics import TIME_EPS
+from app.core.conflicts import FREE, TIME_EPS, SafeIntervals, free_intervals, overlaps
 
-__all__ = ["LaneWindow", "NodeWindow", "ReservationTable", "SafeIntervals", "overlaps"]
+__all__ = ["LaneWindow", "NodeWindow", "ReservationTable"]
 
 INF = math.inf
-
-
-def overlaps(s1: float, e1: float, s2: float, e2: float) -> bool:
-    """Open intervals with the §4 tolerance: windows that only touch do not overlap."""
-    return s1 < e2 - TIME_EPS and s2 < e1 - TIME_EPS
 
 
 @dataclass(slots=True)
@@ -70,35 +64,6 @@ class LaneWindow:
     step: int  # index of the route step the lane leaves from
     #: Its place in the lane's order of traversals, fixed when it is added.
     order: float | None = None
-
-
-@dataclass(frozen=True, slots=True)
-class SafeIntervals:
-    """Sorted disjoint presence intervals [lo, hi]: a vehicle may be at the node (passing,
-    or stopped from lo to hi) at any time inside one. `lo` is -inf or a blocking window's
-    end plus clearance; `hi` the next window's start minus clearance, or inf."""
-
-    los: list[float]
-    his: list[float]
-
-    def find(self, t: float) -> int:
-        """Index of the interval that holds time t, or -1."""
-        i = bisect_right(self.los, t + TIME_EPS) - 1
-        if i >= 0 and t <= self.his[i] + TIME_EPS:
-            return i
-        return -1
-
-    def first_from(self, t: float) -> int:
-        """Index of the first interval that ends at or after t (may start later), or -1."""
-        i = max(0, bisect_right(self.los, t + TIME_EPS) - 1)
-        while i < len(self.los):
-            if self.his[i] + TIME_EPS >= t:
-                return i
-            i += 1
-        return -1
-
-
-_FREE = SafeIntervals([-INF], [INF])
 
 
 def _start_key(window: NodeWindow | LaneWindow) -> float:
@@ -326,7 +291,7 @@ class ReservationTable:
     def safe_intervals(self, node: int, exclude: str | None = None) -> SafeIntervals:
         """Presence intervals at `node` for a vehicle that is not `exclude`'s own windows."""
         if node not in self._nodes:
-            return _FREE
+            return FREE
         own = exclude is not None and self.holds_node(exclude, node)
         if not own:
             cached = self._safe_cache.get(node)
@@ -335,7 +300,7 @@ class ReservationTable:
         blocked = sorted(
             (w.lo, w.hi) for w in self._nodes[node] if not own or w.holder != exclude
         )
-        intervals = _gaps(blocked, self.clearance)
+        intervals = free_intervals(blocked, self.clearance)
         if not own:
             self._safe_cache[node] = intervals
         return intervals
@@ -344,29 +309,3 @@ class ReservationTable:
 def _overlaps_closed(s1: float, e1: float, s2: float, e2: float) -> bool:
     # Query filters select windows that overlap or touch the asked span.
     return s1 <= e2 and s2 <= e1
-
-
-def _gaps(blocked: list[tuple[float, float]], clearance: float) -> SafeIntervals:
-    """Presence intervals between blocked windows (sorted by start), keeping a vehicle's
-    own clearance out of every one of them."""
-    if not blocked:
-        return _FREE
-    los: list[float] = []
-    his: list[float] = []
-    lo = -INF
-    cur_end = -INF
-    for s, e in blocked:
-        if s >= cur_end:
-            # A gap [cur_end, s] of the union; for presence the clearance is shaved off.
-            lo = -INF if cur_end == -INF else cur_end + clearance
-            hi = s - clearance
-            if lo - TIME_EPS <= hi + TIME_EPS and not (cur_end == -INF and s == -INF):
-                los.append(lo)
-                his.append(hi)
-            cur_end = e
-        else:
-            cur_end = max(cur_end, e)
-    if cur_end < INF:
-        los.append(cur_end + clearance)
-        his.append(INF)
-    return SafeIntervals(los, his)

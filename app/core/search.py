@@ -16,11 +16,13 @@ import math
 from collections.abc import Hashable, Iterable
 from typing import Generic, Protocol, TypeVar
 
-from app.core.kinematics import TIME_EPS
+from app.core.conflicts import TIME_EPS
 
 __all__ = ["NoPath", "SearchEnvironment", "SearchHooks", "Successor", "astar"]
 
 K = TypeVar("K", bound=Hashable)
+#: f is compared rounded to the §4 tolerance, so that float noise does not decide ties.
+_F_DIGITS = round(-math.log10(TIME_EPS))
 P = TypeVar("P")
 P_co = TypeVar("P_co", covariant=True)
 
@@ -81,9 +83,8 @@ def astar(
         cost = (g, count)
         best[key] = cost
         parent[key] = (came_from, payload)
-        # f rounded to the tolerance so that float noise does not decide ties.
-        heapq.heappush(heap, (round(g + h, 6), count + env.count_to_go(key), -g, next(tie), key,
-                              cost))
+        f = round(g + h, _F_DIGITS)
+        heapq.heappush(heap, (f, count + env.count_to_go(key), -g, next(tie), key, cost))
         hooks.on_generate(key, g)
 
     for key, g, count, h, payload in env.start_states():

@@ -19,18 +19,10 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from app.core.intervals import (
-    Span,
-    intersect,
-    lane_forbidden,
-    shifted,
-    subtract_covered,
-    subtract_open,
-    union,
-)
-from app.core.kinematics import TIME_EPS, turn_angle
+from app.core.conflicts import TIME_EPS, SafeIntervals, lane_forbidden
+from app.core.intervals import Span, intersect, shifted, subtract_covered, subtract_open, union
+from app.core.kinematics import turn_angle
 from app.core.request import PlanRequest, RequestEnvironment
-from app.core.reservations import SafeIntervals
 from app.core.route import Step
 from app.core.search import Successor
 

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from app.core.conflicts import lane_conflict, overlaps
+from app.core.errors import format_span
 from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
-from app.core.kinematics import TIME_EPS, format_span
-from app.core.reservations import LaneWindow, NodeWindow, ReservationTable, overlaps
+from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route
 
 __all__ = ["find_conflicts", "route_windows"]
@@ -73,14 +74,12 @@ def find_conflicts(
         for other_lane in table.lane_blockers(lw.lane, lw.start, lw.end, exclude=holder):
             arc = wmap.arcs[lw.arc]
             where = f"lane {wmap.node_ids[arc.tail]!r}–{wmap.node_ids[arc.head]!r}"
-            if other_lane.direction != lw.direction:
-                if overlaps(other_lane.start, other_lane.end, lw.start, lw.end):
-                    found.append(f"head-on conflict on {where} with {other_lane.holder!r} "
-                                 f"at {format_span(lw.start, lw.end)}")
-            elif (lw.start - other_lane.start) * (lw.end - other_lane.end) < 0 and (
-                abs(lw.start - other_lane.start) > TIME_EPS
-                and abs(lw.end - other_lane.end) > TIME_EPS
-            ):
+            rule = lane_conflict(lw.start, lw.end, lw.direction,
+                                 other_lane.start, other_lane.end, other_lane.direction)
+            if rule == "head-on":
+                found.append(f"head-on conflict on {where} with {other_lane.holder!r} "
+                             f"at {format_span(lw.start, lw.end)}")
+            elif rule == "overtaking":
                 found.append(f"overtaking on {where}: {other_lane.holder!r} is passed at "
                              f"{format_span(lw.start, lw.end)}")
             if len(found) >= limit:
