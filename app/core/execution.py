@@ -24,7 +24,8 @@ from app.core.conflicts import TIME_EPS
 from app.core.errors import InvalidProfile
 from app.core.graph import WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
-from app.core.route import Step
+from app.core.reservations import LaneWindow, NodeWindow
+from app.core.route import Route, Step
 
 __all__ = ["MODES", "ExecutionModel", "Retimed", "StepBounds", "backfill", "retime_steps"]
 
@@ -121,6 +122,28 @@ class ExecutionModel:
         atimes = [s.atime for s in steps]
         dtimes = [INF if s.dtime is None else s.dtime for s in steps]
         return self.spans_of(wmap, steps, stops, atimes, dtimes, held_from)
+
+    def windows(self, wmap: WarehouseMap, route: Route
+                ) -> tuple[list[NodeWindow], list[LaneWindow]]:
+        """The windows a route holds in this mode, without ids (the table gives them ids
+        when they are committed): timetable, node windows [atime − c, dtime + c] (the
+        start's from where the AGV's previous window there began, or the start time
+        itself; the goal's with no end) and lane windows [dtime(u), atime(v)]; confirmed,
+        node windows [commit, confirm] only."""
+        steps = route.steps
+        spans = self.spans(wmap, steps, route.start_window_begin)
+        nodes = [NodeWindow("", "route", route.agv_id, step.node, start, end, step.atime,
+                            step.dtime, step.tnode, i)
+                 for i, (step, (start, end)) in enumerate(zip(steps, spans, strict=True))]
+        lanes: list[LaneWindow] = []
+        if not self.confirmed:
+            for i in range(len(steps) - 1):
+                step, nxt = steps[i], steps[i + 1]
+                arc = wmap.arc_between(step.node, nxt.node)
+                assert arc is not None and step.dtime is not None
+                lanes.append(LaneWindow("", route.agv_id, arc.lane, arc.direction, arc.index,
+                                        step.dtime, nxt.atime, i))
+        return nodes, lanes
 
     def spans_of(self, wmap: WarehouseMap, steps: Sequence[Step], stops: Sequence[bool],
                  atimes: Sequence[float], dtimes: Sequence[float], held_from: float

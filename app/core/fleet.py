@@ -13,16 +13,16 @@ from dataclasses import dataclass, replace
 from app.core.budget import PlanningBudget
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
+from app.core.environment import PlanRequest
 from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound, format_span
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.kinematics import VehicleProfile
-from app.core.planner import plan_route
+from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step
-from app.core.validation import route_windows
 
 __all__ = ["UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
 
@@ -133,13 +133,19 @@ class Fleet:
                     f"this map already has {self.max_agvs} AGVs, the limit: remove one "
                     "(its route or the AGV) first"
                 )
-            route = plan_route(self.map, self.profile, self.table, self.cache, self.budget,
-                               agv_id, s, g, t0, heading, algorithm, heuristic,
-                               held_from=self._standing_since(agv_id),
-                               execution=self.execution)
+            planned = plan_route(
+                PlanRequest(self.map, self.profile, self.table, self.execution, agv_id, s, g,
+                            t0, heading, algorithm, heuristic, self._standing_since(agv_id)),
+                self.cache, self.budget)
             if not dry_run:
-                self._commit(route)
-            return route.snapshot()
+                self._commit(planned)
+            return planned.route.snapshot()
+
+    def _route_of(self, agv_id: str) -> Route:
+        route = self.routes.get(agv_id)
+        if route is None:
+            raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+        return route
 
     def _is_new(self, agv_id: str) -> bool:
         return agv_id not in self.routes and agv_id not in self.idle
@@ -191,7 +197,8 @@ class Fleet:
         window = self._standing_window(agv_id)
         return None if window is None else window.start
 
-    def _commit(self, route: Route) -> None:
+    def _commit(self, planned: PlannedRoute) -> None:
+        route = planned.route
         agv = route.agv_id
         # An AGV standing at a node always holds it: the route's start window begins where
         # the standing window began (route.held_from), and that window ends there, i.e. it
@@ -200,12 +207,7 @@ class Fleet:
         if standing is not None:
             self.table.remove(standing.id)
         self.idle.pop(agv, None)
-        nodes, lanes = route_windows(self.map, self.execution, route, self.table.next_id)
-        for node_window in nodes:
-            self.table.add(node_window)
-        for lane_window in lanes:
-            self.table.add(lane_window)
-        route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
+        self._place(route, planned.nodes, planned.lanes, from_step=0)
         self.routes[agv] = route
         self.dispatch.release(route)  # the committed route says how far it is released
         route.order_id = f"{agv}-{self.events.last_id + 1}"  # the id of its commit event
@@ -234,9 +236,10 @@ class Fleet:
             start_heading, _Unset) else self.map.parse_heading(start_heading)
         window = self.dispatch.node_window(old, k)
         held = window.start if window is not None else t0
-        tail = plan_route(self.map, self.profile, self.table, self.cache, self.budget,
-                          agv_id, start, goal, t0, heading, algorithm, heuristic,
-                          held_from=held, execution=self.execution)
+        tail = plan_route(
+            PlanRequest(self.map, self.profile, self.table, self.execution, agv_id, start,
+                        goal, t0, heading, algorithm, heuristic, held),
+            self.cache, self.budget).route
         first = tail.steps[0]
         join = stopped[-1]
         joined = Step(join.node, join.atime, first.dtime, True, join.heading_in,
@@ -251,14 +254,9 @@ class Fleet:
         for window_id in old.window_ids:
             if self.table.get(window_id) is not None:
                 self.table.remove(window_id)
-        nodes, lanes = route_windows(self.map, self.execution, route, self.table.next_id)
-        for i, node_window in enumerate(nodes):
-            if i >= old.reported:
-                self.table.add(node_window)
-        for lane_window in lanes:
-            if lane_window.step >= old.reported:
-                self.table.add(lane_window)
-        route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
+        # The joined route's windows (the tail alone was validated: the kept steps are
+        # the old route's, already held).
+        self._place(route, *self.execution.windows(self.map, route), from_step=old.reported)
         self.routes[agv_id] = route
         self.dispatch.release(route)
         self.events.append("route.committed", route.snapshot())
@@ -266,6 +264,17 @@ class Fleet:
         self._announce(retimed, skip=agv_id)
         self.dispatch.release_all()
         return route
+
+    def _place(self, route: Route, nodes: list[NodeWindow], lanes: list[LaneWindow],
+               from_step: int) -> None:
+        """Give the route's windows ids and add those from step `from_step` on to the table
+        (the steps before it are passed: their windows are freed already)."""
+        windows: list[NodeWindow | LaneWindow] = [*nodes, *lanes]
+        for window in windows:
+            window.id = self.table.next_id()
+            if window.step is not None and window.step >= from_step:
+                self.table.add(window)
+        route.window_ids = [w.id for w in nodes] + [w.id for w in lanes]
 
     def _stop_at_end(self, steps: list[Step], route: Route) -> list[Step]:
         """The steps with the last one made a stop (a cut or re-planned route ends there)."""
@@ -286,9 +295,7 @@ class Fleet:
         last released step) and everything beyond is freed; the AGV drives there and then
         stands idle there."""
         with self._lock:
-            route = self.routes.get(agv_id)
-            if route is None:
-                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            route = self._route_of(agv_id)
             if self.confirmed and route.reported < len(route.steps) - 1:
                 return self._cut(route).snapshot()
             self.routes.pop(agv_id)
@@ -337,26 +344,13 @@ class Fleet:
         self.events.append("agv.idle", idle)
 
     # -- reports ---------------------------------------------------------------------------
-    def progress(self, agv_id: str, node: NodeId | None = None,
-                 at_time: float | None = None) -> int:
-        """v1: the AGV reached `node` (or `at_time`): the number of windows freed."""
-        return self.report(agv_id, node, at_time if node is None else None,
-                           time_only=node is None).released
-
-    def report(self, agv_id: str, node: NodeId | None = None, time: float | None = None,
-               step: int | None = None, time_only: bool = False) -> Report:
+    def report(self, agv_id: str, node: NodeId, time: float | None = None,
+               step: int | None = None) -> Report:
         """The AGV reached `node` (step `step` of its route) at `time`: the windows it has
         left are freed, its timetable (and the ones behind it) re-timed if it is late or
-        early, and the releases extended. `time_only` (no node): the clock moves; on
-        timetable maps the windows that ended by then are freed (v1)."""
+        early, and the releases extended."""
         with self._lock:
-            route = self.routes.get(agv_id)
-            if route is None:
-                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
-            if node is None:
-                if time is None:
-                    raise InvalidRequest("give 'node' (with 'time') or 'time'")
-                return self._time_report(route, float(time))
+            route = self._route_of(agv_id)
             if self.confirmed and time is None:
                 raise InvalidRequest("on a confirmed map a progress report needs its 'time'")
             k = self._reported_step(route, self.map.index(node), step, node)
@@ -415,6 +409,14 @@ class Fleet:
             )
         return ahead[0]
 
+    def report_time(self, agv_id: str, at_time: float) -> Report:
+        """The AGV's clock reads `at_time` (it says nothing of where it is): the map's
+        clock moves; on timetable maps the AGV's windows that ended by then are freed (v1).
+        """
+        with self._lock:
+            route = self._route_of(agv_id)
+            return self._time_report(route, float(at_time))
+
     def _time_report(self, route: Route, at_time: float) -> Report:
         self._advance_clock(at_time)
         released = 0
@@ -460,9 +462,7 @@ class Fleet:
         step it stopped at) and cannot leave before `until` (None: broken down, it holds
         the node with no end). Its timetable and every one behind it are re-timed."""
         with self._lock:
-            route = self.routes.get(agv_id)
-            if route is None:
-                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            route = self._route_of(agv_id)
             k = route.reported
             if node is not None:
                 index = self.map.index(node)
@@ -617,9 +617,7 @@ class Fleet:
     def route(self, agv_id: str) -> Route:
         """The AGV's route as it is now (NotFound if it has none)."""
         with self._lock:
-            route = self.routes.get(agv_id)
-            if route is None:
-                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            route = self._route_of(agv_id)
             return route.snapshot()
 
     def all_routes(self) -> list[Route]:
@@ -662,9 +660,7 @@ class Fleet:
         stitching node); None when nothing was released since. Every update sent is
         remembered, so asking again for one gives it again."""
         with self._lock:
-            route = self.routes.get(agv_id)
-            if route is None:
-                raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r}")
+            route = self._route_of(agv_id)
             sent = route.order_updates
             if after is None:
                 if not sent:

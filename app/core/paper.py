@@ -15,8 +15,9 @@ import math
 from collections.abc import Iterator
 
 from app.core.conflicts import lane_conflict
+from app.core.environment import PlanRequest, RequestEnvironment
+from app.core.heuristics import HeuristicTable
 from app.core.kinematics import turn_angle
-from app.core.request import PlanRequest, RequestEnvironment
 from app.core.route import Step
 from app.core.search import Successor
 
@@ -27,8 +28,8 @@ _Move = tuple[int, float, bool]  # (arc taken, heading into m, waited before m)
 
 
 class PaperEnvironment(RequestEnvironment):
-    def __init__(self, request: PlanRequest) -> None:
-        super().__init__(request)
+    def __init__(self, request: PlanRequest, heuristic: HeuristicTable) -> None:
+        super().__init__(request, heuristic)
         self.f_floor = -math.inf  # the paper knows no bound on the goal's time
         # Node heuristics: any arc into a node carries the node's value for these tables.
         self.node_h = self.h.node_values(self.map)

@@ -6,26 +6,23 @@ fleet does, under its lock).
 
 from __future__ import annotations
 
-import itertools
 import math
-from typing import Any
+from dataclasses import dataclass
 
 from app.core.budget import BudgetedCounter, PlanningBudget
 from app.core.conflicts import TIME_EPS
+from app.core.environment import PlanRequest
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected
-from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HEURISTICS, HeuristicCache
-from app.core.kinematics import VehicleProfile
 from app.core.paper import PaperEnvironment
-from app.core.request import PlanRequest
-from app.core.reservations import NodeWindow, ReservationTable
+from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import PlanStats, Route
 from app.core.search import NoPath, astar
 from app.core.sipp import SippEnvironment
-from app.core.validation import find_conflicts, route_windows
+from app.core.validation import find_conflicts
 
-__all__ = ["ALGORITHMS", "plan_route"]
+__all__ = ["ALGORITHMS", "PlannedRoute", "plan_route"]
 
 ALGORITHMS = ("sipp", "paper")
 
@@ -51,28 +48,25 @@ def _start_latest(
     return latest
 
 
-def plan_route(
-    wmap: WarehouseMap,
-    profile: VehicleProfile,
-    table: ReservationTable,
-    cache: HeuristicCache,
-    budget: PlanningBudget,
-    agv_id: str,
-    start: int,
-    goal: int,
-    start_time: float,
-    start_heading: float | None,
-    algorithm: str = "sipp",
-    heuristic: str = "exact",
-    held_from: float | None = None,
-    execution: ExecutionModel | None = None,
-) -> Route:
+@dataclass(frozen=True, slots=True)
+class PlannedRoute:
+    """A route and the windows it would hold (validated against the table; without ids
+    until the fleet commits them)."""
+
+    route: Route
+    nodes: list[NodeWindow]
+    lanes: list[LaneWindow]
+
+
+def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudget
+               ) -> PlannedRoute:
     """The earliest conflict-free route (sipp), or the paper's (validated); raises NoRoute,
-    RouteRejected or PlanningBudgetExceeded, never commits. `held_from`: where the AGV's
-    window at its start already begins (it stands there), None if it holds nothing there."""
-    if algorithm not in ALGORITHMS:
+    RouteRejected or PlanningBudgetExceeded, never commits."""
+    wmap, table, agv_id = request.map, request.table, request.agv_id
+    start, goal, start_time = request.start, request.goal, request.start_time
+    if request.algorithm not in ALGORITHMS:
         raise InvalidRequest(f"algorithm must be one of {', '.join(ALGORITHMS)}")
-    if heuristic not in HEURISTICS:
+    if request.heuristic not in HEURISTICS:
         raise InvalidRequest(f"heuristic must be one of {', '.join(HEURISTICS)}")
     if not math.isfinite(start_time):
         raise InvalidRequest("start_time must be a finite number of seconds")
@@ -89,33 +83,32 @@ def plan_route(
     if _held_for_good(table, goal, agv_id) is not None:
         # Parking at the goal (for good too) can never fit: say so at once instead of
         # searching every state first.
-        raise NoRoute(_no_route_detail(wmap, table, agv_id, start, goal, algorithm))
+        raise NoRoute(_no_route_detail(request))
     counter = BudgetedCounter(budget, probe)
-    table_h, warm = cache.get(wmap, profile, heuristic, goal)
-    request = PlanRequest(wmap, profile, table, table_h, agv_id, start, goal, start_time,
-                          start_heading)
-    env: Any = (SippEnvironment(request, latest) if algorithm == "sipp"
-                else PaperEnvironment(request))
+    table_h, warm = cache.get(wmap, request.profile, request.heuristic, goal)
     try:
-        path = astar(env, counter)
+        if request.algorithm == "sipp":
+            sipp = SippEnvironment(request, table_h, latest)
+            steps = sipp.steps(astar(sipp, counter))
+        else:
+            paper = PaperEnvironment(request, table_h)
+            steps = paper.steps(astar(paper, counter))
     except NoPath:
-        raise NoRoute(_no_route_detail(wmap, table, agv_id, start, goal, algorithm)) from None
-    steps = env.steps(path)
-    stats = PlanStats(algorithm, heuristic, table_h.used, counter.expanded, counter.generated,
-                      counter.reopened, counter.elapsed_ms(), warm)
-    route = Route(agv_id, steps, start_time, stats, start_heading=start_heading,
-                  held_from=held_from)
-    model = execution or ExecutionModel.build("timetable", profile)
-    counter_ids = itertools.count(1)
-    nodes, lanes = route_windows(wmap, model, route, lambda: f"new-{next(counter_ids)}")
+        raise NoRoute(_no_route_detail(request)) from None
+    stats = PlanStats(request.algorithm, request.heuristic, table_h.used, counter.expanded,
+                      counter.generated, counter.reopened, counter.elapsed_ms(), warm)
+    route = Route(agv_id, steps, start_time, stats, start_heading=request.start_heading,
+                  held_from=request.held_from)
+    nodes, lanes = request.execution.windows(wmap, route)
     conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id)
     if conflicts:
-        who = "the paper's rules produced" if algorithm == "paper" else "the planner produced"
+        who = ("the paper's rules produced" if request.algorithm == "paper"
+               else "the planner produced")
         raise RouteRejected(
             f"{who} a route that fails validation and was not committed: "
             + "; ".join(conflicts)
         )
-    return route
+    return PlannedRoute(route, nodes, lanes)
 
 
 def _reachable(
@@ -151,15 +144,13 @@ def _held_for_good(table: ReservationTable, node: int, agv_id: str) -> NodeWindo
                  if w.holder != agv_id and w.hi == math.inf), None)
 
 
-def _no_route_detail(
-    wmap: WarehouseMap, table: ReservationTable, agv_id: str, start: int, goal: int,
-    algorithm: str,
-) -> str:
-    name_s, name_g = wmap.node_ids[start], wmap.node_ids[goal]
-    forever = _held_for_good(table, goal, agv_id)
+def _no_route_detail(request: PlanRequest) -> str:
+    wmap = request.map
+    name_s, name_g = wmap.node_ids[request.start], wmap.node_ids[request.goal]
+    forever = _held_for_good(request.table, request.goal, request.agv_id)
     if forever is not None:
         return (f"no conflict-free route from {name_s!r} to {name_g!r}: the goal is held with "
                 f"no end by {forever.holder!r} ({forever.kind}); release it first")
-    hint = "" if algorithm == "sipp" else " by the paper's rules (try algorithm 'sipp')"
+    hint = "" if request.algorithm == "sipp" else " by the paper's rules (try algorithm 'sipp')"
     return (f"no conflict-free route from {name_s!r} to {name_g!r}{hint}: the goal cannot be "
             "reached, or not parked at for good, given the map and the windows already held")

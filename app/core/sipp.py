@@ -20,9 +20,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from app.core.conflicts import TIME_EPS, SafeIntervals, lane_forbidden
+from app.core.environment import PlanRequest, RequestEnvironment
+from app.core.heuristics import HeuristicTable
 from app.core.intervals import Span, intersect, shifted, subtract_covered, subtract_open, union
 from app.core.kinematics import turn_angle
-from app.core.request import PlanRequest, RequestEnvironment
 from app.core.route import Step
 from app.core.search import Successor
 
@@ -56,8 +57,9 @@ class SippEnvironment(RequestEnvironment):
     """The search environment of one request (all state local to it). The vehicle may
     stand at its start until `start_latest`."""
 
-    def __init__(self, request: PlanRequest, start_latest: float) -> None:
-        super().__init__(request)
+    def __init__(self, request: PlanRequest, heuristic: HeuristicTable,
+                 start_latest: float) -> None:
+        super().__init__(request, heuristic)
         self.start_latest = start_latest
         self._safe: dict[int, SafeIntervals] = {}
         self._n = self.map.arc_count

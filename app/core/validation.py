@@ -1,4 +1,4 @@
-"""A route's windows (§4) and the conflicts they would cause with what the table holds.
+"""The conflicts a route's windows would cause with what the table holds, in words.
 
 The planner's own output passes through here before every commit: a route that would
 collide is refused, whichever algorithm produced it.
@@ -6,40 +6,12 @@ collide is refused, whichever algorithm produced it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 from app.core.conflicts import lane_conflict, overlaps
 from app.core.errors import format_span
-from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
-from app.core.route import Route
 
-__all__ = ["find_conflicts", "route_windows"]
-
-
-def route_windows(
-    wmap: WarehouseMap, model: ExecutionModel, route: Route, next_id: Callable[[], str]
-) -> tuple[list[NodeWindow], list[LaneWindow]]:
-    """A route's windows in its map's execution mode, with new ids from `next_id`:
-    timetable, node windows [atime − c, dtime + c] (the start's from where the AGV's
-    previous window there began, or the start time itself; the goal's with no end) and lane
-    windows [dtime(u), atime(v)]; confirmed, node windows [commit, confirm] only (§7)."""
-    nodes: list[NodeWindow] = []
-    lanes: list[LaneWindow] = []
-    spans = model.spans(wmap, route.steps, route.start_window_begin)
-    last = len(route.steps) - 1
-    for i, (step, (start, end)) in enumerate(zip(route.steps, spans, strict=True)):
-        nodes.append(NodeWindow(next_id(), "route", route.agv_id, step.node, start, end,
-                                step.atime, step.dtime, step.tnode, i))
-    if not model.confirmed:
-        for i, step in enumerate(route.steps[:last]):
-            nxt = route.steps[i + 1]
-            arc = wmap.arc_between(step.node, nxt.node)
-            assert arc is not None and step.dtime is not None
-            lanes.append(LaneWindow(next_id(), route.agv_id, arc.lane, arc.direction,
-                                    arc.index, step.dtime, nxt.atime, i))
-    return nodes, lanes
+__all__ = ["find_conflicts"]
 
 
 def find_conflicts(

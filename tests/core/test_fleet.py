@@ -79,15 +79,27 @@ def test_progress_by_node_and_time() -> None:
     r = fl.plan("A", 1, 64, 0.0, None)
     total = len(fl.table.holder_windows("A"))
     mid = r.steps[len(r.steps) // 2]
-    released = fl.progress("A", node=fl.map.node_ids[mid.node])
+    released = fl.report("A", fl.map.node_ids[mid.node]).released
     assert released > 0 and len(fl.table.holder_windows("A")) == total - released
     left = fl.table.holder_windows("A")
     assert all(w.step is None or w.step >= len(r.steps) // 2 for w in left)
-    fl.progress("A", at_time=r.arrival_time)
+    fl.report_time("A", r.arrival_time)
     remaining = fl.table.holder_windows("A")
     assert [w.end for w in remaining if w.end == math.inf]  # the parking window stays
     with pytest.raises(NotFound):
-        fl.progress("nobody", node=1)
+        fl.report("nobody", 1)
+
+
+def test_a_dry_run_changes_nothing_not_even_the_window_ids() -> None:
+    """The route's windows are computed once, by the planner; the table gives them ids
+    only when they are committed."""
+    plain, dry = fleet(), fleet()
+    before = snapshot(dry)
+    dry_route = dry.plan("A", 1, 64, 0.0, dry_run=True)
+    assert snapshot(dry) == before and dry.routes == {}
+    assert dry.plan("A", 1, 64, 0.0).steps == dry_route.steps
+    plain.plan("A", 1, 64, 0.0)
+    assert snapshot(dry) == snapshot(plain)  # the same ids: the dry run drew none
 
 
 def test_release_route_frees_everything() -> None:
@@ -177,8 +189,8 @@ def test_a_hold_under_an_agvs_id_survives_progress_and_is_announced_when_release
     fl = fleet()
     r = fl.plan("A", 1, 8, 0.0, "E")
     hold = fl.add_hold("A", 30, 0.0, 100.0)  # kept for A: others plan around it
-    fl.progress("A", node=5)
-    fl.progress("A", at_time=r.arrival_time)
+    fl.report("A", 5)
+    fl.report_time("A", r.arrival_time)
     assert fl.table.get(hold.id) is not None
     last = fl.events.since(0) or []
     fl.release_route("A")

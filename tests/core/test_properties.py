@@ -350,11 +350,11 @@ def apply(fl: Fleet, op: tuple[Any, ...]) -> Route | None:
         agv = _pick(fl, agv, pick)
         route = fl.routes.get(agv)
         if how == "route node" and route is not None:
-            fl.progress(agv, node=fl.map.node_ids[route.steps[k % len(route.steps)].node])
+            fl.report(agv, fl.map.node_ids[route.steps[k % len(route.steps)].node])
         elif how != "time":
-            fl.progress(agv, node=n)
+            fl.report(agv, n)
         else:
-            fl.progress(agv, at_time=t + (route.start_time if route else 0.0))
+            fl.report_time(agv, t + (route.start_time if route else 0.0))
     elif kind == "release":
         fl.release_route(_pick(fl, op[1], op[2]))
     else:

@@ -325,14 +325,14 @@ def apply(fl: Fleet, model: Model, op: tuple[Any, ...]) -> Route | None:
         agv = _pick(model.route, agv, pick)
         current = model.route.get(agv)
         if current is None:
-            fl.progress(agv, node=fl.map.node_ids[0])  # no route: must fail
+            fl.report(agv, fl.map.node_ids[0])  # no route: must fail
             raise AssertionError(f"progress of {agv} without a route succeeded")
         route, since, done = current
         node = route.steps[k % len(route.steps)].node
         reached = next((i for i in range(done, len(route.steps))
                         if route.steps[i].node == node), None)
         try:
-            fl.progress(agv, node=fl.map.node_ids[node])
+            fl.report(agv, fl.map.node_ids[node])
         except CoreError:
             assert reached is None, f"progress to a node at step {reached} failed"
             raise

@@ -102,9 +102,11 @@ def remove_agv(agv_id: AgvIdPath, fleet: FleetDep) -> Response:
 )
 def report_progress(agv_id: AgvIdPath, body: ProgressCreate,
                     fleet: FleetDep) -> ProgressPublic:
-    node = None if body.node is None else resolve_node(fleet, body.node)
-    report = fleet.report(agv_id, node, body.time, body.step, time_only=node is None)
-    return _report_public(fleet, report, node)
+    if body.node is None:
+        assert body.time is not None  # ProgressCreate asks for one of them
+        return _report_public(fleet, fleet.report_time(agv_id, body.time), None)
+    node = resolve_node(fleet, body.node)
+    return _report_public(fleet, fleet.report(agv_id, node, body.time, body.step), node)
 
 
 @router.post(

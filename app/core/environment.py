@@ -1,9 +1,11 @@
-"""What one planning request brings to a planner's search environment."""
+"""What one planning request asks, and what every planner's search environment is built
+from (the request and the heuristic table of its goal)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicTable
 from app.core.kinematics import VehicleProfile
@@ -14,29 +16,34 @@ __all__ = ["PlanRequest", "RequestEnvironment"]
 
 @dataclass(frozen=True, slots=True)
 class PlanRequest:
-    """A vehicle stopped at `start` from `start_time`, heading `start_heading` (None: any),
-    to park at `goal`, against the windows of `table` (its own, `agv_id`'s, excepted)."""
+    """A vehicle `agv_id` stopped at `start` from `start_time`, heading `start_heading`
+    (None: any), to park at `goal`, against the windows of `table` (its own excepted),
+    with windows timed by `execution`. `held_from`: where the AGV's window at its start
+    already begins (it stands there), None if it holds nothing there."""
 
     map: WarehouseMap
     profile: VehicleProfile
     table: ReservationTable
-    heuristic: HeuristicTable
+    execution: ExecutionModel
     agv_id: str
     start: int
     goal: int
     start_time: float
-    start_heading: float | None
+    start_heading: float | None = None
+    algorithm: str = "sipp"
+    heuristic: str = "exact"
+    held_from: float | None = None
 
 
 class RequestEnvironment:
     """The request's fields as plain attributes of an environment (read in hot loops)."""
 
-    def __init__(self, request: PlanRequest) -> None:
+    def __init__(self, request: PlanRequest, heuristic: HeuristicTable) -> None:
         self.map = request.map
         self.arcs = request.map.arcs
         self.profile = request.profile
         self.table = request.table
-        self.h = request.heuristic
+        self.h = heuristic
         self.agv = request.agv_id
         self.start = request.start
         self.goal = request.goal
