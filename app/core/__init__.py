@@ -19,7 +19,6 @@
     errors      errors: the exception tree
 """
 
-from app.core.budget import PlanningBudget
 from app.core.errors import (
     AgvBound,
     Conflict,
@@ -43,6 +42,7 @@ from app.core.planner import ALGORITHMS, plan_route
 from app.core.registry import MapRegistry
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import PlanStats, Route, Step
+from app.core.search_stats import PlanningBudget
 
 __all__ = [
     "ALGORITHMS",

@@ -10,7 +10,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from app.core.budget import PlanningBudget
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
 from app.core.environment import PlanRequest
@@ -23,6 +22,7 @@ from app.core.kinematics import VehicleProfile
 from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step
+from app.core.search_stats import PlanningBudget
 
 __all__ = ["UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
 

@@ -30,7 +30,10 @@ from scipy.sparse.csgraph import dijkstra
 from app.core.graph import WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
 
-__all__ = ["COUNT_UNREACHABLE", "HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
+__all__ = [
+    "COUNT_UNREACHABLE", "HEURISTICS", "CoordinateTable", "ExactTable", "HeuristicCache",
+    "HeuristicTable", "StopTurnCounts", "build_table",
+]
 
 HEURISTICS = ("exact", "paper", "manhattan", "euclidean")
 _COUNT_NUDGE = 1e-6
@@ -38,33 +41,68 @@ COUNT_UNREACHABLE = 65535  # the largest value of an unsigned 16-bit count
 
 
 @dataclass(frozen=True, slots=True)
+class StopTurnCounts:
+    """Fewest stops and turns still to come to park at the target, ignoring other vehicles
+    (a lower bound), per arc b and the vehicle's motion on it. Unreachable states hold
+    COUNT_UNREACHABLE, a bound no route comes near."""
+
+    turned_onto: Sequence[int]  # stopped at tail(b), turned onto b
+    running: Sequence[int]  # at speed at tail(b), along b
+    arrived: Sequence[int]  # stopped at head(b), having arrived on b
+
+
+@dataclass(frozen=True, slots=True)
 class HeuristicTable:
+    """Lower bounds, in seconds, to park at `target`, per arc: `stop[a]` for a vehicle
+    stopped at the head of arc a having arrived on it (its heading is a's), `passing[a]`
+    for one running through that node at speed, straight on. Typed arrays, not lists:
+    8 bytes a value instead of 32, for ~30 ns more per lookup (a 40k-cell map's table
+    stays a few MiB). Two kinds: ExactTable and CoordinateTable."""
+
     name: str  # what was asked for
     used: str  # what ran (a fallback says so)
     target: int
-    # Typed arrays, not lists: 8 bytes a value instead of 32 (a pointer and a float
-    # object), for ~30 ns more per lookup; a table of a 40k-cell map stays a few MiB.
-    stop: Sequence[float]  # per arc: stopped at its head, heading along it
-    passing: Sequence[float]  # per arc: running through its head at speed, straight on
-    departure: Sequence[float]  # per arc: stopped at its tail, turned onto it (exact only)
-    nodes: Sequence[float]  # per node (coordinate heuristics only)
-    #: Fewest stops and turns still to come, ignoring other vehicles, per state of the
-    #: exact graph (P_b at b, Q_b at n + b, Z_b at 2n + b, see `_ExactGraph`; exact only).
-    #: Unreachable states hold COUNT_UNREACHABLE, a bound no route comes near.
-    counts: Sequence[int] = ()
+    stop: Sequence[float]
+    passing: Sequence[float]
+
+    @property
+    def counts(self) -> StopTurnCounts | None:
+        """Stops and turns still to come, where the table knows them (exact tables)."""
+        return None
 
     @property
     def nbytes(self) -> int:
-        parts = (self.stop, self.passing, self.departure, self.nodes, self.counts)
-        unique = {id(p): p for p in parts}.values()  # stop and passing may be one array
-        return sum(p.itemsize * len(p) if isinstance(p, array) else 32 * len(p)
-                   for p in unique)
+        return _nbytes(self.stop, self.passing)
 
     def node_values(self, wmap: WarehouseMap) -> Sequence[float]:
-        """A lower bound per node, whatever the heading: `nodes`, or for the exact table the
-        least of its stop values over the arcs into each node."""
-        if self.nodes:
-            return self.nodes
+        """A lower bound per node, whatever the heading."""
+        raise NotImplementedError
+
+    def at_start(self, wmap: WarehouseMap, profile: VehicleProfile, node: int,
+                 heading: float | None) -> float:
+        """A lower bound from a stopped start with a given (or free) heading."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, slots=True)
+class ExactTable(HeuristicTable):
+    """The true turn-aware time on the empty map (a backward Dijkstra over arc states)."""
+
+    departure: Sequence[float]  # per arc b: stopped at tail(b), turned onto b
+    stop_turns: StopTurnCounts
+
+    @property
+    def counts(self) -> StopTurnCounts:
+        return self.stop_turns
+
+    @property
+    def nbytes(self) -> int:
+        c = self.stop_turns
+        return _nbytes(self.stop, self.passing, self.departure, c.turned_onto, c.running,
+                       c.arrived)
+
+    def node_values(self, wmap: WarehouseMap) -> Sequence[float]:
+        """The least of the stop values over the arcs into each node."""
         values = [math.inf] * wmap.node_count
         values[self.target] = 0.0
         for arc in wmap.arcs:
@@ -73,17 +111,38 @@ class HeuristicTable:
 
     def at_start(self, wmap: WarehouseMap, profile: VehicleProfile, node: int,
                  heading: float | None) -> float:
-        """Lower bound from a stopped start with a given (or free) heading."""
         if node == self.target:
             return 0.0
-        if not self.departure:
-            return self.nodes[node]
         best = math.inf
         for b in wmap.out_arcs[node]:
             arc = wmap.arcs[b]
             rot = 0.0 if heading is None else profile.rotation(turn_angle(heading, arc.heading))
             best = min(best, rot + self.departure[b])
         return best
+
+
+@dataclass(frozen=True, slots=True)
+class CoordinateTable(HeuristicTable):
+    """A bound from coordinates alone (euclidean, manhattan, paper): one value per node,
+    whatever the heading; `stop` and `passing` are both the value at each arc's head."""
+
+    nodes: Sequence[float]
+
+    @property
+    def nbytes(self) -> int:
+        return _nbytes(self.stop, self.passing, self.nodes)
+
+    def node_values(self, wmap: WarehouseMap) -> Sequence[float]:
+        return self.nodes
+
+    def at_start(self, wmap: WarehouseMap, profile: VehicleProfile, node: int,
+                 heading: float | None) -> float:
+        return 0.0 if node == self.target else self.nodes[node]
+
+
+def _nbytes(*parts: Sequence[float] | Sequence[int]) -> int:
+    unique = {id(p): p for p in parts}.values()  # stop and passing may be one array
+    return sum(p.itemsize * len(p) if isinstance(p, array) else 32 * len(p) for p in unique)
 
 
 def _coordinate_values(
@@ -237,15 +296,15 @@ def build_table(
         # Running through head(a) straight on: continue on some c, i.e. moving at tail(c).
         passing = np.full(n, np.inf)
         np.minimum.at(passing, graph.straight_from, moving[graph.straight_to])
-        return HeuristicTable(
-            name, "exact", target, _floats(stop), _floats(passing), _floats(departure),
-            array("d"), _counts(graph.counts(wmap, target)),
-        )
+        n3 = graph.counts(wmap, target)
+        counts = StopTurnCounts(_counts(n3[:n]), _counts(n3[n : 2 * n]), _counts(n3[2 * n :]))
+        return ExactTable(name, "exact", target, _floats(stop), _floats(passing),
+                          _floats(departure), counts)
     if name not in HEURISTICS:
         raise ValueError(f"unknown heuristic {name!r}")
     values, used = _coordinate_values(wmap, profile, name, target)
     per_arc = _floats(values[wmap.arc_heads]) if wmap.arc_count else array("d")
-    return HeuristicTable(name, used, target, per_arc, per_arc, array("d"), _floats(values))
+    return CoordinateTable(name, used, target, per_arc, per_arc, _floats(values))
 
 
 class HeuristicCache:

@@ -50,6 +50,9 @@ class PaperEnvironment(RequestEnvironment):
     def count_to_go(self, key: PaperKey) -> float:
         return 0.0
 
+    def is_cursor(self, key: PaperKey) -> bool:
+        return False
+
     def is_goal(self, key: PaperKey) -> bool:
         return key == self.goal
 

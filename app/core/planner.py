@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from app.core.budget import BudgetedCounter, PlanningBudget
 from app.core.conflicts import TIME_EPS
 from app.core.environment import PlanRequest
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected
@@ -19,6 +18,7 @@ from app.core.paper import PaperEnvironment
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import PlanStats, Route
 from app.core.search import NoPath, astar
+from app.core.search_stats import PlanningBudget, SearchStats
 from app.core.sipp import SippEnvironment
 from app.core.validation import find_conflicts
 
@@ -84,7 +84,7 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
         # Parking at the goal (for good too) can never fit: say so at once instead of
         # searching every state first.
         raise NoRoute(_no_route_detail(request))
-    counter = BudgetedCounter(budget, probe)
+    counter = SearchStats(budget, probe)
     table_h, warm = cache.get(wmap, request.profile, request.heuristic, goal)
     try:
         if request.algorithm == "sipp":

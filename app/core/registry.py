@@ -8,13 +8,13 @@ import threading
 import time
 from collections.abc import Callable
 
-from app.core.budget import PlanningBudget
 from app.core.errors import Conflict, InvalidMap, LimitReached, NotFound
 from app.core.execution import ExecutionModel
 from app.core.fleet import Fleet
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.kinematics import VehicleProfile
+from app.core.search_stats import PlanningBudget
 
 __all__ = ["MapRegistry"]
 

@@ -47,11 +47,28 @@ class SearchEnvironment(Protocol, Generic[K, P_co]):
         """A lower bound on the stops and turns still to come after `key` (0 will do)."""
         ...
 
+    def is_cursor(self, key: K) -> bool:
+        """Whether `key` is a cursor rather than a state: an entry standing for successors
+        not generated yet (partial expansion), whose own successors generate the next
+        ones. The search treats both alike; only the statistics tell them apart."""
+        ...
+
 
 class SearchHooks(Protocol):
-    def on_expand(self, key: object, g: float, reopened: bool) -> None: ...
+    """What the search reports, as it goes (statistics, budgets: they may raise to stop
+    it)."""
 
-    def on_generate(self, key: object, g: float) -> None: ...
+    def on_expand(self, key: object, g: float, reopened: bool) -> None:
+        """A state is expanded (`reopened`: again, reached by a better cost)."""
+        ...
+
+    def on_advance(self, key: object, g: float) -> None:
+        """A cursor is advanced."""
+        ...
+
+    def on_generate(self, key: object, g: float) -> None:
+        """An entry goes into the open list."""
+        ...
 
 
 def _better(g: float, count: int, old: tuple[float, int]) -> bool:
@@ -114,9 +131,11 @@ def astar(
                 continue
             extra += 1
         g, count = cost
-        reopened = key in expanded
-        expanded.add(key)
-        hooks.on_expand(key, g, reopened)
+        if env.is_cursor(key):
+            hooks.on_advance(key, g)
+        else:
+            hooks.on_expand(key, g, key in expanded)
+            expanded.add(key)
         if env.is_goal(key):
             if goal is None or count < goal_count:
                 # Copied now: a later improvement may rewrite the parents on its way.

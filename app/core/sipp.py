@@ -62,7 +62,6 @@ class SippEnvironment(RequestEnvironment):
         super().__init__(request, heuristic)
         self.start_latest = start_latest
         self._safe: dict[int, SafeIntervals] = {}
-        self._n = self.map.arc_count
         self._line: set[int] | None = None  # built on first use (no count table)
         # (arc length, from a stop?) -> times to stop at its head and to pass it at speed.
         self._arc_times: dict[tuple[float, bool], tuple[float | None, float | None]] = {}
@@ -96,6 +95,9 @@ class SippEnvironment(RequestEnvironment):
         else:
             yield from self._leave(key, g, count)
 
+    def is_cursor(self, key: StateKey | Run) -> bool:
+        return isinstance(key, Run)
+
     def count_to_go(self, key: StateKey | Run) -> float:
         """Stops and turns still to come at least. With the exact table, its counts (the
         empty map's fewest). Otherwise: a run's own stop is in its count, and it needs one
@@ -103,18 +105,18 @@ class SippEnvironment(RequestEnvironment):
         must run and stop again, and turn first unless straight on leads there."""
         counts = self.h.counts
         if isinstance(key, Run):
-            if counts:  # exact: from a stop turned onto the arc (P), or at speed on it (Q)
-                return counts[key.arc + (0 if key.parent is None else self._n)]
+            if counts is not None:  # from a stop turned onto the arc, or at speed on it
+                return (counts.turned_onto if key.parent is None else counts.running)[key.arc]
             return 0 if key.arc in self._goal_line() else 1
         node, arc_in, _ = key
         if node == self.goal:
             return 0
-        if counts and arc_in >= 0:
-            return counts[2 * self._n + arc_in]
-        if counts:  # the start: turned (or not) onto some arc, then that run's stop
+        if counts is not None and arc_in >= 0:
+            return counts.arrived[arc_in]
+        if counts is not None:  # the start: turned (or not) onto some arc, then that run's stop
             h = self.start_heading
             return min((1 + (h is not None and turn_angle(h, self.arcs[b].heading) > 0)
-                        + counts[b] for b in self.map.out_arcs[node]), default=0)
+                        + counts.turned_onto[b] for b in self.map.out_arcs[node]), default=0)
         ahead = self.map.straight_next[arc_in] if arc_in >= 0 else self.map.out_arcs[node]
         line = self._goal_line()
         return 1 if any(b in line for b in ahead) else 2

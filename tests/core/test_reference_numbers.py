@@ -135,12 +135,14 @@ def test_count_table_bounds_the_routes_stops_and_turns(blocked) -> None:  # type
             for heading in ("N", "E"):
                 route = fl.plan("A", start, goal, 0.0, heading, dry_run=True)
                 table, _ = cache.get(wmap, PAPER_PROFILE, "exact", wmap.index(goal))
+                assert table.counts is not None
+                turned_onto = table.counts.turned_onto
                 first = route.steps[1].arc_in
                 assert first is not None
                 s = wmap.index(start)
                 # The start's bound: leave along some arc (turning if need be), then that run.
                 bound = min(
-                    1 + (wmap.parse_heading(heading) != wmap.arcs[b].heading) + table.counts[b]
+                    1 + (wmap.parse_heading(heading) != wmap.arcs[b].heading) + turned_onto[b]
                     for b in wmap.out_arcs[s]
                 )
                 made = _stops_and_turns(route, wmap.parse_heading(heading))

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from app.core.errors import PlanningBudgetExceeded
 
-__all__ = ["BudgetedCounter", "PlanningBudget"]
+__all__ = ["PlanningBudget", "SearchStats"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -19,9 +19,10 @@ class PlanningBudget:
     max_seconds: float = 5.0
 
 
-class BudgetedCounter:
-    """Counts expansions (stopped states only; run cursors are counted apart) and
-    generated states, and ends the search when the budget is spent."""
+class SearchStats:
+    """The search hooks of one planning request: they count expanded states (and how many
+    were reopened), advanced cursors and generated entries, and end the search when the
+    budget is spent (every entry taken from the open list counts against it)."""
 
     def __init__(
         self, budget: PlanningBudget, probe: Callable[[], None] | None = None,
@@ -34,31 +35,41 @@ class BudgetedCounter:
         self.probe_after = probe_after
         self.started = time.perf_counter()
         self.expanded = 0
-        self.popped = 0
+        self.advanced = 0
         self.generated = 0
         self.reopened = 0
+
+    @property
+    def popped(self) -> int:
+        return self.expanded + self.advanced
 
     def elapsed_ms(self) -> float:
         return (time.perf_counter() - self.started) * 1000.0
 
     def on_expand(self, key: object, g: float, reopened: bool) -> None:
-        self.popped += 1
-        if self.popped == self.probe_after and self.probe is not None:
-            self.probe()
-        if isinstance(key, tuple):
-            self.expanded += 1
-            self.reopened += reopened
-        if self.popped > self.budget.max_expansions or (
-            self.popped % 256 == 0 and self.elapsed_ms() > 1000 * self.budget.max_seconds
-        ):
-            elapsed = self.elapsed_ms()
-            raise PlanningBudgetExceeded(
-                f"the search gave up after expanding {self.popped} states in {elapsed:.0f} ms "
-                f"(budget: {self.budget.max_expansions} states, {self.budget.max_seconds} s); "
-                "nothing was committed: try a later start time or another goal",
-                self.popped,
-                elapsed,
-            )
+        self.expanded += 1
+        self.reopened += reopened
+        self._spend()
+
+    def on_advance(self, key: object, g: float) -> None:
+        self.advanced += 1
+        self._spend()
 
     def on_generate(self, key: object, g: float) -> None:
         self.generated += 1
+
+    def _spend(self) -> None:
+        popped = self.expanded + self.advanced
+        if popped == self.probe_after and self.probe is not None:
+            self.probe()
+        if popped > self.budget.max_expansions or (
+            popped % 256 == 0 and self.elapsed_ms() > 1000 * self.budget.max_seconds
+        ):
+            elapsed = self.elapsed_ms()
+            raise PlanningBudgetExceeded(
+                f"the search gave up after expanding {popped} states in {elapsed:.0f} ms "
+                f"(budget: {self.budget.max_expansions} states, {self.budget.max_seconds} s); "
+                "nothing was committed: try a later start time or another goal",
+                popped,
+                elapsed,
+            )
