@@ -58,7 +58,7 @@ def subtract_open(a: list[Span], forbidden: list[Span]) -> list[Span]:
         for f_lo, f_hi in forbidden:
             if f_hi <= cur or f_lo >= hi:
                 continue
-            if f_lo > cur:
+            if f_lo >= cur:  # (a single instant when they touch: touching is fine)
                 out.append((cur, f_lo))
             cur = max(cur, f_hi)
             if cur > hi:
