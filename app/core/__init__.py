@@ -1,22 +1,26 @@
 """The planner core: pure Python (no web framework), see docs/planning-model.md.
 
     maps        grids.grid_map, grids.load_movingai, graph.WarehouseMap.from_specs
-    kinematics  kinematics.VehicleProfile (arc and turn times), format_span
+    kinematics  kinematics.VehicleProfile (arc and turn times)
+    rules       conflicts: each §4 rule once, as a test between windows and as what a
+                search avoids (free intervals, forbidden departures), TIME_EPS
     table       reservations.ReservationTable (node and lane windows, safe intervals,
                 each window's place in the passing order)
-    intervals   intervals: the interval and lane-window checks the search makes
-    planning    planner.plan_route (sipp or paper, any heuristic), validated:
-                request.PlanRequest (what one search is asked), search.astar (the generic
-                A*), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
-                (HeuristicCache, the exact tables), budget (limits and statistics hooks)
-    checking    validation.route_windows and find_conflicts (the §4 rules on a route)
+    intervals   intervals: sets of departure times (intersect, subtract, union)
+    planning    planner.plan_route (sipp or paper, any heuristic; the route and its
+                validated windows), environment.PlanRequest (what one request asks),
+                search.astar (the generic A*, hooks), search_stats (its statistics and
+                budget), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
+                (HeuristicCache; ExactTable, CoordinateTable)
+    checking    validation.find_conflicts (a route's windows against the table, in words)
     routes      route.Route, route.Step, route.PlanStats
-    execution   execution.ExecutionModel (timetable or confirmed windows, re-timing one
-                route, back-filling the past), dispatch.Dispatcher (passing order,
-                release, holds pending or active, propagation)
+    execution   execution.ExecutionModel (the windows a route holds, timetable or
+                confirmed; re-timing one route, back-filling the past),
+                dispatch.Dispatcher (passing order, release, holds pending or active,
+                propagation)
     state       fleet.Fleet (one map: plan+commit under its own lock, snapshots for
                 readers), registry.MapRegistry, events.EventLog
-    errors      errors: the exception tree
+    errors      errors: the exception tree, format_span for messages
 """
 
 from app.core.errors import (
