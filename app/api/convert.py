@@ -60,6 +60,7 @@ def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
         "execution": fleet.execution.mode,
         "release_horizon": fleet.execution.release_horizon,
         "clock": _time(fleet.map_time),
+        "stations": [wmap.node_ids[n] for n in fleet.stations],
         "agv_count": fleet.counts()[0],
         "route_count": fleet.counts()[1],
     }

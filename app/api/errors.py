@@ -150,6 +150,7 @@ REMEDIES: dict[str, str] = {
     "remove-a-map": "DELETE one first",
     "list-maps": "GET /v1/maps lists the maps there are",
     "remove-route-or-agv": "DELETE the route, or the AGV",
+    "raise-heuristic-cache": "or raise AGV_HEURISTIC_CACHE_MB",
 }
 
 

@@ -83,8 +83,11 @@ class Fleet:
         clock: Callable[[], float] = time.time,
         events_kept: int = 1000,
         execution: ExecutionModel | None = None,
+        stations: tuple[int, ...] = (),
     ) -> None:
         self.map_id = map_id
+        #: Nodes whose exact heuristic tables were built at registration (kept warm).
+        self.stations = stations
         self.map = wmap
         self.profile = profile
         self.cache = cache

@@ -27,6 +27,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from app.core.errors import InvalidMap
 from app.core.graph import WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
 
@@ -319,16 +320,51 @@ class HeuristicCache:
         )
         self._graphs: dict[tuple[int, VehicleProfile], _ExactGraph] = {}
         self._bytes = 0
+        # Tables built at a map's registration for its stations: never evicted.
+        self._pinned: dict[tuple[int, VehicleProfile, str, int], HeuristicTable] = {}
+        self._pinned_bytes = 0
         self._lock = threading.Lock()
         self.hits = 0
         self.misses = 0
 
     @property
     def nbytes(self) -> int:
-        return self._bytes
+        return self._bytes + self._pinned_bytes
 
     def __len__(self) -> int:
-        return len(self._tables)
+        return len(self._tables) + len(self._pinned)
+
+    def pin(self, wmap: WarehouseMap, profile: VehicleProfile, targets: Sequence[int]) -> None:
+        """Build the exact tables of `targets` now and keep them until the map is forgotten
+        (never evicted): a map's declared stations are warm from their first request.
+        Raises InvalidMap when they would not fit in the cache's memory."""
+        targets = sorted(set(targets))
+        if not targets:
+            return
+        graph = _ExactGraph(wmap, profile)
+        built: list[tuple[tuple[int, VehicleProfile, str, int], HeuristicTable]] = []
+        size = 0
+        for i, target in enumerate(targets):
+            table = build_table(wmap, profile, "exact", target, graph)
+            size += table.nbytes
+            if i == 0 and table.nbytes * len(targets) + self._pinned_bytes > self.max_bytes:
+                raise InvalidMap(
+                    f"the exact tables of {len(targets)} stations would take about "
+                    f"{table.nbytes * len(targets) / 2**20:.0f} MiB, more than the heuristic "
+                    f"cache holds ({self.max_bytes / 2**20:.0f} MiB with "
+                    f"{self._pinned_bytes / 2**20:.0f} MiB pinned already): declare fewer "
+                    "stations", remedy="raise-heuristic-cache")
+            built.append(((wmap.uid, profile, "exact", target), table))
+        with self._lock:
+            self._graphs.setdefault((wmap.uid, profile), graph)
+            for key, table in built:
+                if key not in self._pinned:
+                    self._pinned[key] = table
+                    self._pinned_bytes += table.nbytes
+                old = self._tables.pop(key, None)
+                if old is not None:
+                    self._bytes -= old.nbytes
+            self._evict()
 
     def get(
         self, wmap: WarehouseMap, profile: VehicleProfile, name: str, target: int
@@ -336,6 +372,10 @@ class HeuristicCache:
         """The table and whether it came from the cache (warm)."""
         key = (wmap.uid, profile, name, target)
         with self._lock:
+            table = self._pinned.get(key)
+            if table is not None:
+                self.hits += 1
+                return table, True
             table = self._tables.get(key)
             if table is not None:
                 self._tables.move_to_end(key)
@@ -352,15 +392,21 @@ class HeuristicCache:
             if key not in self._tables:
                 self._tables[key] = table
                 self._bytes += table.nbytes
-            while self._bytes > self.max_bytes and len(self._tables) > 1:
-                _, old = self._tables.popitem(last=False)
-                self._bytes -= old.nbytes
+            self._evict()
         return table, False
+
+    def _evict(self) -> None:
+        """Least recently used tables out until the cache fits (the last one stays)."""
+        while self._bytes + self._pinned_bytes > self.max_bytes and len(self._tables) > 1:
+            _, old = self._tables.popitem(last=False)
+            self._bytes -= old.nbytes
 
     def forget_map(self, wmap: WarehouseMap) -> None:
         """Drop every table of a map (it was deleted)."""
         with self._lock:
             for key in [k for k in self._tables if k[0] == wmap.uid]:
                 self._bytes -= self._tables.pop(key).nbytes
+            for key in [k for k in self._pinned if k[0] == wmap.uid]:
+                self._pinned_bytes -= self._pinned.pop(key).nbytes
             for gkey in [k for k in self._graphs if k[0] == wmap.uid]:
                 del self._graphs[gkey]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import itertools
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from app.core.errors import Conflict, InvalidMap, LimitReached, NotFound
 from app.core.execution import ExecutionModel
@@ -48,8 +48,21 @@ class MapRegistry:
             )
 
     def add(self, wmap: WarehouseMap, profile: VehicleProfile, map_id: str | None = None,
-            execution: ExecutionModel | None = None) -> Fleet:
+            execution: ExecutionModel | None = None, stations: Sequence[int] = ()) -> Fleet:
+        """A new map with its fleet. `stations`: nodes whose exact heuristic tables are
+        built now and kept (raises InvalidMap, adding nothing, when they do not fit)."""
         self.check_size(wmap.node_count)
+        # Built before the map is added (and forgotten if adding fails): the map is never
+        # there without its stations' tables.
+        self.cache.pin(wmap, profile, stations)
+        try:
+            return self._add(wmap, profile, map_id, execution, tuple(sorted(set(stations))))
+        except Exception:
+            self.cache.forget_map(wmap)
+            raise
+
+    def _add(self, wmap: WarehouseMap, profile: VehicleProfile, map_id: str | None,
+             execution: ExecutionModel | None, stations: tuple[int, ...]) -> Fleet:
         with self._lock:
             if map_id is None:
                 map_id = next(f"map-{i}" for i in self._ids if f"map-{i}" not in self._fleets)
@@ -60,7 +73,7 @@ class MapRegistry:
                 raise LimitReached(f"the service already holds {self.max_maps} maps, the "
                                    "limit", remedy="remove-a-map")
             fleet = Fleet(map_id, wmap, profile, self.cache, self.budget, self.max_agvs,
-                          self.clock, execution=execution)
+                          self.clock, execution=execution, stations=stations)
             self._fleets[map_id] = fleet
             return fleet
 

@@ -131,6 +131,12 @@ class MapCreate(_Input):
     release_horizon: int = Field(
         3, ge=1, le=10_000, description="Steps beyond an AGV's last reported one that may be "
         "released to it (stretched as far as it needs to stop in time).")
+    stations: list[NodeId] = Field(
+        default_factory=list, max_length=10_000, description="Nodes that are often goals "
+        "(pick stations, chargers, parking): their exact heuristic tables are built at "
+        "registration and kept, so the first route to each is as fast as the next. Costs "
+        "registration time and memory (`422` when they would not fit in "
+        "AGV_HEURISTIC_CACHE_MB).", examples=[[12, 57]])
 
     @model_validator(mode="after")
     def _one_layout(self) -> MapCreate:
@@ -177,7 +183,7 @@ class MapPublic(BaseModel):
                  "rows": 8, "cols": 8, "spacing": 1.0,
                  "vehicle": {**PAPER_GRID_EXAMPLE["vehicle"], "length": 1.0},
                  "execution": "timetable", "release_horizon": 3, "clock": None,
-                 "agv_count": 0,
+                 "stations": [], "agv_count": 0,
                  "route_count": 0, "nodes": None, "arcs": None, "blocked_nodes": None}
             ]
         }
@@ -195,6 +201,8 @@ class MapPublic(BaseModel):
     release_horizon: int = 3
     clock: float | None = Field(None, description="The map's clock: the latest time a "
                                 "report or heartbeat carried; null before the first.")
+    stations: list[NodeId] = Field(
+        default_factory=list, description="The declared stations (their tables are warm).")
     agv_count: int = Field(description="AGVs with a route or standing idle.")
     route_count: int
     nodes: list[NodePublic] | None = Field(None, description="With `?include=geometry`.")

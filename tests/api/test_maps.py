@@ -15,8 +15,8 @@ def test_demo_map_is_preloaded(client: TestClient) -> None:
     assert r.json() == {
         "id": "paper-8x8", "kind": "grid", "node_count": 64, "arc_count": 224, "rows": 8,
         "cols": 8, "spacing": 1.0, "vehicle": {**PAPER_VEHICLE, "length": 1.0},
-        "execution": "timetable", "release_horizon": 3, "clock": None, "agv_count": 0,
-        "route_count": 0, "nodes": None, "arcs": None, "blocked_nodes": None,
+        "execution": "timetable", "release_horizon": 3, "clock": None, "stations": [],
+        "agv_count": 0, "route_count": 0, "nodes": None, "arcs": None, "blocked_nodes": None,
     }
 
 
@@ -179,3 +179,29 @@ def test_delete_map(client: TestClient) -> None:
     assert_problem(client.get("/v1/maps/hall-a/routes"), 404, "not-found")
     # The id may be used again.
     assert client.post("/v1/maps", json=HALL_A).status_code == 201
+
+
+def test_declared_stations_are_warm_from_the_first_route() -> None:
+    with TestClient(make_app()) as c:
+        body = {**HALL_A, "id": "stations", "stations": [57, "12"]}
+        created = c.post("/v1/maps", json=body)
+        assert created.status_code == 201, created.text
+        assert created.json()["stations"] == [12, 57]
+        first = c.post("/v1/maps/stations/routes", json={
+            "agv_id": "A", "start": 1, "goal": 57, "start_time": 0.0}).json()
+        assert first["stats"]["heuristic_warm"] is True
+        other = c.post("/v1/maps/stations/routes", json={
+            "agv_id": "B", "start": 2, "goal": 30, "start_time": 0.0}).json()
+        assert other["stats"]["heuristic_warm"] is False  # not a station: built on demand
+        assert c.get("/v1/maps/stations").json()["stations"] == [12, 57]
+
+
+def test_stations_that_do_not_fit_are_refused_and_nothing_is_added() -> None:
+    with TestClient(make_app(heuristic_cache_mb=1)) as c:
+        grid = {"rows": 60, "cols": 60, "spacing": 1.0}
+        body = {"id": "big", "grid": grid, "stations": list(range(1, 201))}
+        r = assert_problem(c.post("/v1/maps", json=body), 422, "invalid-map")
+        assert "200 stations" in r["detail"] and "AGV_HEURISTIC_CACHE_MB" in r["detail"]
+        assert c.get("/v1/maps/big").status_code == 404
+        assert assert_problem(c.post("/v1/maps", json={**HALL_A, "stations": [20]}), 422,
+                              "unknown-node")

@@ -68,9 +68,10 @@ def build_map(body: MapCreate, max_nodes: int) -> WarehouseMap:
     description="A grid (`grid`: the paper's Fig. 1 numbering, blocked nodes, blocked and "
     "one-way arcs), a general graph (`nodes` and `arcs`), or a MovingAI `.map` "
     "(`movingai`), with the vehicle profile its AGVs share (default: the paper's). "
-    "`201` with the map and `Location: /v1/maps/{id}`. A map over the size limit is "
-    "`422 /problems/map-too-large`; too many maps `409 /problems/limit-reached`; an id in "
-    "use `409 /problems/conflict`.",
+    "`201` with the map and `Location: /v1/maps/{id}`. `stations` (optional): nodes that "
+    "are often goals, their exact heuristic tables built now and kept warm. A map over the "
+    "size limit is `422 /problems/map-too-large`; too many maps "
+    "`409 /problems/limit-reached`; an id in use `409 /problems/conflict`.",
     responses=problems(409, 422, d422="`/problems/validation-error` (with `errors`), "
                        "`/problems/invalid-map` (an inconsistent map: `detail` names the "
                        "problem), `/problems/map-too-large` (over AGV_MAX_NODES), "
@@ -83,7 +84,8 @@ def create_map(body: MapCreate, state: StateDep, response: Response) -> MapPubli
     length = vehicle.pop("length", None)
     profile = VehicleProfile(**vehicle)
     execution = ExecutionModel.build(body.execution, profile, length, body.release_horizon)
-    fleet = state.registry.add(wmap, profile, body.id, execution)
+    stations = [wmap.index(wmap.resolve(n)) for n in body.stations]
+    fleet = state.registry.add(wmap, profile, body.id, execution, stations)
     response.headers["Location"] = f"/v1/maps/{fleet.map_id}"
     return map_public(fleet)
 
