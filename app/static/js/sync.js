@@ -1,0 +1,35 @@
+// @ts-check
+/* sync — read the shown map's routes and windows from the service into the store: all of
+ * them (a snapshot), or those of some AGVs after a change. The callers notify. */
+
+import { api, enc, mapPath } from './api.js';
+import { replaceWindowsOf, setRoute, setSnapshot, state } from './store.js';
+import { toastProblem } from './view/toast.js';
+
+/** Replace routes and windows with the service's. False when they could not be read, or
+ *  another map was chosen meanwhile (`seq` is the load it belongs to).
+ *  @param {number} [seq] @returns {Promise<boolean>} */
+export async function loadState(seq = state.loadSeq) {
+  const [routes, res] = await Promise.all([api('GET', mapPath('/routes')), api('GET', mapPath('/reservations'))]);
+  if (seq !== state.loadSeq) return false;
+  if (!routes.ok || !res.ok) {
+    toastProblem('Could not load the map state', routes.ok ? res : routes);
+    return false;
+  }
+  setSnapshot((routes.data && routes.data.items) || [], (res.data && res.data.items) || []);
+  return true;
+}
+
+/** Re-read some AGVs' routes (after a delay: their release and waits changed too).
+ *  @param {string[]} agvs */
+export async function refreshRoutes(agvs) {
+  const answers = await Promise.all(agvs.map((a) => api('GET', mapPath(`/routes/${enc(a)}`))));
+  answers.forEach((r) => { if (r.ok && r.data) setRoute(r.data); });
+}
+
+/** Replace what the page knows of some AGVs' windows with the service's.
+ *  @param {string[]} agvs */
+export async function refreshAgvs(agvs) {
+  const answers = await Promise.all(agvs.map((a) => api('GET', mapPath(`/reservations?agv_id=${enc(a)}`))));
+  answers.forEach((r, i) => { if (r.ok) replaceWindowsOf(agvs[i], (r.data && r.data.items) || []); });
+}

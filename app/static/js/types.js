@@ -1,0 +1,80 @@
+// @ts-check
+/* types — the shapes the page works with, as JSDoc typedefs for `// @ts-check` (no code).
+ * Resources are the REST contract's (v1); see openapi/openapi.json for every field. */
+
+/** @typedef {string | number} NodeId */
+
+/**
+ * One step of a route: the vehicle is at `node` from `atime` to `dtime` (null at the goal);
+ * `tNode` when it stops there.
+ * @typedef {{ node: NodeId, atime: number, dtime?: number | null, tNode?: boolean,
+ *   heading_in?: string | number | null, heading_out?: string | number | null }} Step
+ */
+
+/**
+ * Whom or what a route waits for (a route's `waiting_for`, `blocked.by`, a hold's
+ * `waiting_for`).
+ * @typedef {{ agv_id?: string, hold_id?: string | number, closure_id?: string | number,
+ *   node?: NodeId, lane?: NodeId[] }} Wait
+ */
+
+/**
+ * A route resource.
+ * @typedef {{ agv_id: string, start_time: number, arrival_time: number, steps: Step[],
+ *   start_heading?: string | number | null, released_until?: number | null,
+ *   waiting_for?: Wait[], blocked?: { step: number, by?: Wait | null } | null,
+ *   cancelled?: boolean, stats?: Record<string, any> }} Route
+ */
+
+/**
+ * A reserved time window at a node: of a route, a hold, or an idle AGV. `start`/`end`
+ * null mean open.
+ * @typedef {{ id: string, kind: 'route' | 'hold' | 'idle' | string, node: NodeId,
+ *   agv_id: string, start?: number | null, end?: number | null, atime?: number | null,
+ *   dtime?: number | null, tNode?: boolean, state?: string, waiting_for?: Wait[] }} Window
+ */
+
+/**
+ * The vehicle profile of a map. Missing acceleration/deceleration mean instant.
+ * @typedef {{ speed: number, acceleration?: number | null, deceleration?: number | null,
+ *   rotation_time?: number, clearance?: number, length?: number }} Vehicle
+ */
+
+/**
+ * A map resource as `GET v1/maps/{id}?include=geometry` answers it.
+ * @typedef {{ id: string, kind: 'grid' | 'graph', node_count: number, arc_count: number,
+ *   rows?: number | null, cols?: number | null, spacing?: number | null, vehicle: Vehicle,
+ *   execution?: string, nodes?: { id: NodeId, x: number, y: number }[] | null,
+ *   arcs?: { from: NodeId, to: NodeId, length: number, two_way: boolean }[] | null,
+ *   blocked_nodes?: number[] | null }} MapResource
+ */
+
+/**
+ * A lane between nodes `a` < `b` (indexes), drivable a→b (`fwd`) and/or b→a (`back`).
+ * @typedef {{ a: number, b: number, fwd: boolean, back: boolean }} Lane
+ */
+
+/**
+ * What the page draws a map from (built by geometry.js from the map resource). Node
+ * coordinates are map units with y up; the SVG draws at (x, -y).
+ * @typedef {{ ids: NodeId[], xs: number[], ys: number[], byKey: Map<string, number>,
+ *   lanes: Lane[], arcLengths: Map<string, number>, U: number,
+ *   grid: null | { rows: number, cols: number, spacing: number, blocked: number[] },
+ *   bbox: Box }} Geometry
+ */
+
+/** A rectangle in SVG units (a viewBox).  @typedef {{ x: number, y: number, w: number, h: number }} Box */
+
+/**
+ * What every view reads on a redraw, derived from the routes and windows.
+ * @typedef {{ idle: Map<string, Window>, holds: Window[], holdsBy: Map<string, number>,
+ *   rows: string[], agvs: string[] }} Index
+ */
+
+/**
+ * The answer of an API call: the body, or the problem (RFC 9457) of a refusal; status 0
+ * when the request did not reach the service.
+ * @typedef {{ ok: boolean, status: number, data?: any, problem?: any }} ApiResult
+ */
+
+export {};

@@ -1,0 +1,222 @@
+// @ts-check
+/* view/agv-list — the AGVs of the map (with a route or idle), one row each: what it does at
+ * the slider's time, its tags (idle, holds, blocked, waits for), and its buttons: Progress,
+ * Delay (delay until, Breakdown, Repaired), Release, Remove. Rows are keyed: a redraw
+ * replaces only the rows whose content changed. */
+
+import { api, enc, mapPath } from '../api.js';
+import { agvColour, esc, fmtStart, fmtT, waitText } from '../format.js';
+import { statusText } from '../motion.js';
+import {
+  dropAgv, notify, selectAgv, setRoute, state, toggleDelay, toggleProgress,
+  toggleSelectedAgv,
+} from '../store.js';
+import { refreshAgvs, refreshRoutes } from '../sync.js';
+import { motionContext } from './agvs.js';
+import { $ } from './dom.js';
+import { chooseAgv } from './route-form.js';
+import { toast, toastProblem } from './toast.js';
+
+/** @typedef {import('../types.js').Route} Route */
+/** @typedef {{ html: string, el: HTMLElement, status: string | null }} Row */
+
+/** @type {Map<string, Row>} agv → its row */
+const rowCache = new Map();
+/** The AGV ids last put in the form's <datalist>. */
+let datalistKey = '';
+
+/** @param {string} id */
+function agvRowHtml(id) {
+  const { idle, holdsBy } = /** @type {NonNullable<typeof state.idx>} */ (state.idx);
+  const rt = state.routes.get(id); const iw = idle.get(id);
+  const holds = holdsBy.get(id);
+  let tags = (iw ? '<span class="tag tag--idle">idle</span>' : '') + (holds ? `<span class="tag tag--hold">${holds} hold${holds > 1 ? 's' : ''}</span>` : '');
+  if (rt && rt.blocked) tags += `<span class="tag tag--blocked" title="blocked at step ${rt.blocked.step}${rt.blocked.by ? ` by ${esc(waitText(rt.blocked.by))}` : ''}">blocked</span>`;
+  else if (rt && rt.waiting_for && rt.waiting_for.length) tags += `<span class="tag tag--wait">waits for ${esc(waitText(rt.waiting_for[0]))}</span>`;
+  if (rt && rt.cancelled) tags += '<span class="tag">cancelled</span>';
+  let sub; let actions;
+  if (rt) {
+    const st = rt.steps || [];
+    const stops = st.filter((x) => x.tNode).length;
+    const released = typeof rt.released_until === 'number' ? ` · released to step ${rt.released_until} of ${st.length - 1}` : '';
+    sub = `${esc(st[0] ? st[0].node : '?')} → ${esc(st.length ? st[st.length - 1].node : '?')} · ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))} · ${st.length} steps, ${stops} stops${released}`;
+    actions = '<button class="btn btn--small" type="button" data-act="progress" title="Mark progress">Progress</button><button class="btn btn--small" type="button" data-act="delay" title="Report a delay or a breakdown">Delay</button><button class="btn btn--small btn--danger" type="button" data-act="release" title="Cancel the route and release its windows">Release</button>';
+  } else {
+    sub = iw ? `idle at node ${esc(iw.node)} since ${esc(fmtStart(iw.start))}` : '';
+    actions = '<button class="btn btn--small btn--danger" type="button" data-act="remove" title="Remove the AGV and release what it holds">Remove</button>';
+  }
+  let inline = '';
+  if (rt && state.progressOpen === id) {
+    const opts = (rt.steps || []).map((x, i) => `<option value="${i}">node ${esc(x.node)} · ${esc(fmtT(x.atime))}</option>`).join('');
+    inline = `<div class="inline"><select data-role="progress-node" aria-label="Node reached">${opts}</select><button class="btn btn--small btn--primary" type="button" data-act="progress-node">Reached node</button><button class="btn btn--small" type="button" data-act="progress-time">At slider time</button></div>`;
+  }
+  if (rt && state.delayOpen === id) {
+    const until = Math.round((state.time + 10) * 100) / 100;
+    inline += `<div class="inline"><label>until <input type="number" step="any" data-role="delay-until" value="${until}" aria-label="Cannot leave before (s)"></label><button class="btn btn--small btn--primary" type="button" data-act="delay-until" title="It stands at its last reported node and cannot leave before then">Delay</button><button class="btn btn--small btn--danger" type="button" data-act="breakdown" title="It holds its node with no end; routes behind it are blocked">Breakdown</button>${rt.blocked ? '<button class="btn btn--small" type="button" data-act="repaired" title="It can leave from the slider time on">Repaired</button>' : ''}</div>`;
+  }
+  return `<span class="swatch" style="background:${agvColour(id)}"></span><span class="agv-name">${esc(id)}${tags}</span><span class="agv-actions">${actions}</span><span class="agv-sub">${sub}</span>${rt ? '<span class="agv-status" data-status></span>' : ''}${inline}`;
+}
+
+/** The list, from state.idx.agvs; also the form's AGV suggestions. */
+export function renderAgvList() {
+  if (!state.idx) return;
+  const box = $('#routes');
+  const { agvs } = state.idx;
+  $('#agv-count').textContent = String(agvs.length);
+  const dk = agvs.join('\u0000');
+  if (dk !== datalistKey) { datalistKey = dk; $('#agv-list').innerHTML = agvs.map((a) => `<option value="${esc(a)}">`).join(''); }
+  if (!agvs.length) {
+    rowCache.clear();
+    box.innerHTML = '<p class="muted">No routes or idle AGVs on this map yet. Request one above.</p>';
+    return;
+  }
+  const empty = box.querySelector(':scope > p');
+  if (empty) empty.remove();
+  const want = new Set(agvs);
+  for (const [id, c] of rowCache) if (!want.has(id)) { c.el.remove(); rowCache.delete(id); }
+  /** @type {HTMLElement | null} */
+  let prev = null;
+  for (const id of agvs) {
+    const html = agvRowHtml(id);
+    let c = rowCache.get(id);
+    if (!c || c.html !== html) {
+      const el = document.createElement('div');
+      el.dataset.agv = id;
+      el.innerHTML = html;
+      if (c) c.el.replaceWith(el);
+      c = { html, el, status: null };
+      rowCache.set(id, c);
+      const rt = state.routes.get(id);
+      if (rt) setStatus(c, rt);
+    }
+    const cls = `agv-row${state.selAgv === id ? ' sel' : ''}`;
+    if (c.el.className !== cls) c.el.className = cls;
+    /** @type {ChildNode | null} */
+    const next = prev ? prev.nextSibling : box.firstChild;
+    if (next !== c.el) box.insertBefore(c.el, next);
+    prev = c.el;
+  }
+}
+
+/** @param {Row} c @param {Route} rt */
+function setStatus(c, rt) {
+  const s = c.el.querySelector('[data-status]');
+  if (!s) return;
+  const ctx = motionContext(rt);
+  const txt = ctx ? statusText(rt, state.time, ctx) : '';
+  if (c.status !== txt) { s.textContent = txt; c.status = txt; }
+}
+
+/** Each row's "what it does now", for state.time. */
+export function updateStatuses() {
+  for (const [id, c] of rowCache) {
+    const rt = state.routes.get(id);
+    if (rt) setStatus(c, rt);
+  }
+}
+
+/**
+ * A button of a row.
+ * @param {string} act its data-act
+ * @param {string} id the AGV
+ * @param {HTMLElement} row
+ */
+async function onAction(act, id, row) {
+  switch (act) {
+    case 'release': {
+      const r = await api('DELETE', mapPath(`/routes/${enc(id)}`));
+      if (!r.ok) { toastProblem(`Release ${id}`, r); break; }
+      dropAgv(id);
+      if (state.selAgv === id) selectAgv(null);
+      toast(`Released the route of ${id}`);
+      notify('action');
+      break;
+    }
+    case 'remove': {
+      const r = await api('DELETE', mapPath(`/agvs/${enc(id)}`));
+      if (!r.ok) { toastProblem(`Remove ${id}`, r); break; }
+      dropAgv(id);
+      toast(`Removed ${id}`);
+      notify('action');
+      break;
+    }
+    case 'progress': {
+      toggleProgress(id);
+      renderAgvList();
+      const sel = /** @type {HTMLSelectElement | null} */ ($('#routes').querySelector(`.agv-row[data-agv="${CSS.escape(id)}"] select`));
+      const rt = state.routes.get(id);
+      if (state.progressOpen && sel && rt) { // preselect the step the vehicle is at or last passed
+        let i = 0;
+        while (i + 1 < rt.steps.length && rt.steps[i + 1].atime <= state.time) i++;
+        sel.value = String(i);
+      }
+      break;
+    }
+    case 'progress-node':
+    case 'progress-time': {
+      const rt = state.routes.get(id);
+      if (!rt) break;
+      /** @type {{ node?: unknown, step?: number, time?: number }} */
+      let body;
+      const confirmed = state.map && state.map.execution === 'confirmed';
+      if (act === 'progress-node') {
+        const i = Number(/** @type {HTMLSelectElement} */ (row.querySelector('[data-role="progress-node"]')).value);
+        // Confirmed maps need the time of the report: the slider's.
+        body = confirmed ? { node: rt.steps[i].node, step: i, time: state.time } : { node: rt.steps[i].node, step: i };
+      } else body = { time: state.time };
+      const r = await api('POST', mapPath(`/agvs/${enc(id)}/progress`), body);
+      if (!r.ok) { toastProblem(`Progress of ${id}`, r); break; }
+      const n = r.data && typeof r.data.released === 'number' ? r.data.released : null;
+      toast(`${id} reached ${body.node !== undefined ? `node ${body.node}` : fmtT(body.time)}${n !== null ? `: ${n} window${n === 1 ? '' : 's'} released` : ''}`);
+      toggleProgress(null);
+      await refreshAgvs([id]);
+      notify('action');
+      break;
+    }
+    case 'delay':
+      toggleDelay(id);
+      renderAgvList();
+      break;
+    case 'delay-until':
+    case 'breakdown':
+    case 'repaired': {
+      // Delay: it cannot leave before `until`; a breakdown has no end (null); repaired: now.
+      let until = null;
+      if (act === 'delay-until') until = Number(/** @type {HTMLInputElement} */ (row.querySelector('[data-role="delay-until"]')).value);
+      else if (act === 'repaired') until = state.time;
+      const r = await api('POST', mapPath(`/agvs/${enc(id)}/delay`), { until });
+      if (!r.ok) { toastProblem(`Delay of ${id}`, r); break; }
+      if (r.data && r.data.route) setRoute(r.data.route);
+      const others = ((r.data && r.data.retimed) || []).filter((/** @type {string} */ a) => a !== id);
+      toast(until === null ? `${id} broke down at node ${r.data.node}` : `${id} cannot leave node ${r.data.node} before ${fmtT(until)}${others.length ? `: re-timed ${others.join(', ')}` : ''}`);
+      toggleDelay(null);
+      await refreshRoutes(others); // its own route came with the answer
+      await refreshAgvs([id, ...others]);
+      notify('action');
+      break;
+    }
+    default: break;
+  }
+}
+
+/** Clicks on the list: a row selects its AGV (and fills the form), a button acts. */
+export function initAgvList() {
+  $('#routes').addEventListener('click', async (e) => {
+    const target = /** @type {HTMLElement} */ (e.target);
+    const row = /** @type {HTMLElement | null} */ (target.closest('.agv-row'));
+    if (!row) return;
+    const id = /** @type {string} */ (row.dataset.agv);
+    const act = /** @type {HTMLButtonElement | null} */ (target.closest('[data-act]'));
+    if (!act) {
+      if (target.closest('select')) return;
+      toggleSelectedAgv(id);
+      chooseAgv(id);
+      notify('select');
+      return;
+    }
+    act.disabled = true;
+    try {
+      await onAction(/** @type {string} */ (act.dataset.act), id, row);
+    } finally { act.disabled = false; }
+  });
+}

@@ -1,0 +1,138 @@
+// @ts-check
+/* view/route-form — "Request a route": the form (start and goal typed or picked on the
+ * map), its checks, the request, and the answer in words (or the problem, field by field).
+ * A dry run is drawn as a preview; a committed route joins the map. */
+
+import { api, mapPath } from '../api.js';
+import { esc, fmtDuration, fmtT, problemText, r3 } from '../format.js';
+import { parseNode } from '../geometry.js';
+import {
+  notify, rememberAskedHeading, selectAgv, setPick, setPreview, setRoute, setTime, state,
+} from '../store.js';
+import { refreshAgvs } from '../sync.js';
+import { $, input } from './dom.js';
+
+/** Show which field a click on the map fills (state.pick), if any. */
+export function showPick() {
+  const which = state.pick;
+  for (const b of document.querySelectorAll('.pick')) b.classList.toggle('active', /** @type {HTMLElement} */ (b).dataset.pick === which);
+  $('#pick-hint').hidden = !which;
+  if (which) $('#pick-what').textContent = which;
+}
+
+/** A node picked on the map goes into the start or goal field.
+ *  @param {'start' | 'goal'} which @param {string} nodeId */
+export function fillPicked(which, nodeId) {
+  const field = input(which === 'start' ? '#f-start' : '#f-goal');
+  field.value = nodeId;
+  field.removeAttribute('aria-invalid');
+}
+
+/** Grids take a compass heading, graphs degrees.  @param {boolean} isGrid */
+export function showHeadingFor(isGrid) {
+  $('#f-heading-grid').hidden = !isGrid;
+  $('#f-heading-deg').hidden = isGrid;
+}
+
+/** An AGV chosen in the list: its id into the form, and where it will start from. */
+function prefillFromAgv() {
+  const id = input('#f-agv').value.trim();
+  const rt = state.routes.get(id);
+  const iw = state.idx && state.idx.idle.get(id);
+  if (rt && rt.steps && rt.steps.length) { // its next route starts where this one ends
+    const goal = rt.steps[rt.steps.length - 1];
+    input('#f-start').value = String(goal.node);
+    input('#f-time').value = String(r3(goal.atime));
+  } else if (iw) {
+    input('#f-start').value = String(iw.node);
+  }
+}
+
+/** @param {string} id */
+export function chooseAgv(id) {
+  input('#f-agv').value = id;
+  prefillFromAgv();
+}
+
+/** @param {string} html @param {boolean} ok */
+function showResult(html, ok) {
+  const el = $('#form-result');
+  el.className = `result ${ok ? 'result--ok' : 'result--err'}`;
+  el.innerHTML = html;
+  el.hidden = false;
+}
+
+/** @param {SubmitEvent} e */
+async function onSubmit(e) {
+  e.preventDefault();
+  const f = /** @type {HTMLFormElement} */ (e.target);
+  const field = (/** @type {string} */ name) => /** @type {HTMLInputElement} */ (f.elements.namedItem(name));
+  const agv = field('agv_id').value.trim();
+  const problems = [];
+  for (const [name, label] of [['agv_id', 'AGV'], ['start', 'start node'], ['goal', 'goal node']]) {
+    const bad = !field(name).value.trim();
+    field(name).setAttribute('aria-invalid', bad ? 'true' : 'false');
+    if (bad) problems.push(`give the ${label}`);
+  }
+  /** @type {Record<string, any>} */
+  const body = { agv_id: agv, start: parseNode(state.geo, field('start').value), goal: parseNode(state.geo, field('goal').value),
+    algorithm: field('algorithm').value, heuristic: field('heuristic').value, dry_run: field('dry_run').checked };
+  const tText = field('start_time').value.trim();
+  if (tText) {
+    const t = Number(tText);
+    if (!Number.isFinite(t)) { problems.push('the start time must be a number of seconds'); field('start_time').setAttribute('aria-invalid', 'true'); } else { body.start_time = t; field('start_time').setAttribute('aria-invalid', 'false'); }
+  }
+  if (state.map && state.map.kind === 'grid') {
+    if (field('start_heading').value) body.start_heading = field('start_heading').value;
+  } else {
+    const h = input('#f-heading-deg').value.trim();
+    if (h) { const n = Number(h); body.start_heading = Number.isFinite(n) ? n : h; }
+  }
+  if (problems.length) {
+    showResult(`<h3>Not sent</h3><p>Please ${esc(problems.join(', '))}.</p>`, false);
+    return;
+  }
+  const btn = /** @type {HTMLButtonElement} */ ($('#f-submit'));
+  btn.disabled = true;
+  btn.textContent = 'Planning…';
+  const r = await api('POST', mapPath('/routes'), body);
+  btn.disabled = false;
+  btn.textContent = 'Plan route';
+  if (!r.ok) {
+    const p = problemText(r);
+    showResult(`<h3>${esc(p.title)}</h3>${p.detail ? `<p>${esc(p.detail)}</p>` : ''}${p.errors.length ? `<ul>${p.errors.map((x) => `<li>${esc(x)}</li>`).join('')}</ul>` : ''}`, false);
+    return;
+  }
+  /** @type {import('../types.js').Route} */
+  const rt = r.data;
+  const st = rt.steps || [];
+  const stops = st.filter((s) => s.tNode).length;
+  const stats = rt.stats || {};
+  const head = body.dry_run ? `Dry run for ${rt.agv_id} — nothing committed` : `Route committed for ${rt.agv_id}`;
+  const stepsTxt = st.map((s) => `${s.node}${s.tNode ? '•' : ''}@${fmtT(s.atime).replace(' s', '')}`).join(' → ');
+  showResult(`<h3>${esc(head)}</h3><p>${esc(st[0] ? st[0].node : '')} → ${esc(st.length ? st[st.length - 1].node : '')}: leaves ${esc(fmtT(rt.start_time))}, arrives ${esc(fmtT(rt.arrival_time))} (${esc(fmtDuration(rt.arrival_time - rt.start_time))}, ${st.length} steps, ${stops} stops)</p>`
+    + `<p class="muted">${esc(stats.algorithm || body.algorithm)} / ${esc(stats.heuristic || body.heuristic)}${stats.expanded !== undefined ? ` · ${esc(stats.expanded)} expanded, ${esc(stats.generated)} generated` : ''}${stats.planning_ms !== undefined ? ` · ${esc(Number(stats.planning_ms).toFixed(2))} ms` : ''}</p>`
+    + `<p class="steps" title="node@arrival time, • = stops there">${esc(stepsTxt)}</p>`, true);
+  if (body.dry_run) { setPreview(rt); notify('preview'); return; }
+  setPreview(null);
+  if (body.start_heading !== undefined) rememberAskedHeading(rt.agv_id, rt.start_time, body.start_heading);
+  setRoute(rt);
+  selectAgv(null);
+  const first = state.routes.size === 1;
+  await refreshAgvs([rt.agv_id]);
+  notify('action');
+  // Show it moving: jump to its start unless the slider is within its span already.
+  if (first || state.time < rt.start_time || state.time > rt.arrival_time) { setTime(rt.start_time); notify('time'); }
+}
+
+export function initRouteForm() {
+  for (const b of document.querySelectorAll('.pick')) {
+    b.addEventListener('click', () => {
+      const which = /** @type {'start' | 'goal'} */ (/** @type {HTMLElement} */ (b).dataset.pick);
+      setPick(state.pick === which ? null : which);
+      notify('pick');
+    });
+  }
+  $('#f-agv').addEventListener('change', prefillFromAgv);
+  $('#route-form').addEventListener('submit', (e) => { onSubmit(/** @type {SubmitEvent} */ (e)); });
+}
