@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint typecheck bench openapi clean
+.PHONY: run test test-js lint typecheck bench openapi clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -21,8 +21,14 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
-test: $(STAMP) lint typecheck
+test: $(STAMP) lint typecheck test-js
 	$(BIN)/python -m pytest -n 2 --dist loadfile
+
+# The web view's modules (app/static/js) with Node's own test runner: Node alone, no npm.
+NODE ?= node
+test-js:
+	@command -v $(NODE) >/dev/null 2>&1 || { echo "make: '$(NODE)' not found: the web view's tests need Node.js 18 or later (apt-get install nodejs)" >&2; exit 1; }
+	$(NODE) --test tests/web/js/*.test.mjs
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

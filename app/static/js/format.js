@@ -71,7 +71,7 @@ export function headingDeg(h) {
   return Number.isFinite(n) ? n : null;
 }
 
-/** The shortest turn from one heading to another, in (-180, 180].
+/** The shortest turn from one heading to another, in [-180, 180).
  *  @param {number} from @param {number} to */
 export const turnDelta = (from, to) => ((to - from + 540) % 360) - 180;
 
