@@ -8,7 +8,7 @@ import { fmtT, headingDeg, turnDelta } from './format.js';
 import { arcLength, nodeXY } from './geometry.js';
 
 /** @typedef {import('./types.js').Route} Route */
-/** @typedef {import('./types.js').Window} Window */
+/** @typedef {import('./types.js').TimeWindow} TimeWindow */
 /** @typedef {import('./types.js').Vehicle} Vehicle */
 /** @typedef {import('./types.js').Geometry} Geometry */
 /** @typedef {import('./types.js').NodeId} NodeId */
@@ -133,7 +133,7 @@ export function statusText(rt, t, ctx) {
 }
 
 /** Whether a window is held at time t (open bounds hold for ever).
- *  @param {Window} w @param {number} t */
+ *  @param {TimeWindow} w @param {number} t */
 export function isNow(w, t) {
   const s = w.start === null || w.start === undefined ? -Infinity : w.start;
   const e = w.end === null || w.end === undefined ? Infinity : w.end;

@@ -11,7 +11,7 @@ import { buildGeometry } from './geometry.js';
 import { WindowStore } from './windows.js';
 
 /** @typedef {import('./types.js').Route} Route */
-/** @typedef {import('./types.js').Window} Window */
+/** @typedef {import('./types.js').TimeWindow} TimeWindow */
 /** @typedef {import('./types.js').MapResource} MapResource */
 /** @typedef {import('./types.js').Geometry} Geometry */
 /** @typedef {import('./types.js').Index} Index */
@@ -114,7 +114,7 @@ export function setMap(m) {
 }
 
 /** Replace routes and windows with a snapshot of the service's.
- *  @param {Route[]} routes @param {Window[]} windows */
+ *  @param {Route[]} routes @param {TimeWindow[]} windows */
 export function setSnapshot(routes, windows) {
   S.routes = new Map(routes.map((rt) => [rt.agv_id, rt]));
   S.windows.clear();
@@ -136,13 +136,13 @@ export function dropAgv(agv) {
 }
 
 /** What the service holds for an AGV now, instead of what the page knew.
- *  @param {string} agv @param {Window[]} windows */
+ *  @param {string} agv @param {TimeWindow[]} windows */
 export function replaceWindowsOf(agv, windows) {
   S.windows.deleteAgv(agv);
   for (const w of windows) S.windows.set(w.id, w);
 }
 
-/** @param {Window} w */
+/** @param {TimeWindow} w */
 export function setWindow(w) { S.windows.set(w.id, w); }
 
 /** @param {string} id */
@@ -255,8 +255,8 @@ let rowsCache = { rows: /** @type {string[]} */ ([]), sel: /** @type {string | n
  */
 export function reindex() {
   const store = S.windows;
-  /** @type {Map<string, Window>} */ const idle = new Map();
-  /** @type {Window[]} */ const holds = [];
+  /** @type {Map<string, TimeWindow>} */ const idle = new Map();
+  /** @type {TimeWindow[]} */ const holds = [];
   /** @type {Map<string, number>} */ const holdsBy = new Map();
   let t0 = Infinity; let t1 = -Infinity;
   /** @param {number | null | undefined} t */

@@ -31,7 +31,7 @@
  * null mean open.
  * @typedef {{ id: string, kind: 'route' | 'hold' | 'idle' | string, node: NodeId,
  *   agv_id: string, start?: number | null, end?: number | null, atime?: number | null,
- *   dtime?: number | null, tNode?: boolean, state?: string, waiting_for?: Wait[] }} Window
+ *   dtime?: number | null, tNode?: boolean, state?: string, waiting_for?: Wait[] }} TimeWindow
  */
 
 /**
@@ -67,7 +67,7 @@
 
 /**
  * What every view reads on a redraw, derived from the routes and windows.
- * @typedef {{ idle: Map<string, Window>, holds: Window[], holdsBy: Map<string, number>,
+ * @typedef {{ idle: Map<string, TimeWindow>, holds: TimeWindow[], holdsBy: Map<string, number>,
  *   rows: string[], agvs: string[] }} Index
  */
 

@@ -2,15 +2,15 @@
 /* windows — the reserved time windows the page knows, indexed by id, by node and by holder
  * (an AGV or a hold's holder). Only store.js changes the instance it owns; views read it. */
 
-/** @typedef {import('./types.js').Window} Window */
+/** @typedef {import('./types.js').TimeWindow} TimeWindow */
 
-/** @param {Window} w */
+/** @param {TimeWindow} w */
 const startOf = (w) => (w.start === null || w.start === undefined ? -Infinity : w.start);
 
 export class WindowStore {
   constructor() {
-    /** @type {Map<string, Window>} */ this.byId = new Map();
-    /** @type {Map<string, Window[]>} node key → its windows */ this.byNode = new Map();
+    /** @type {Map<string, TimeWindow>} */ this.byId = new Map();
+    /** @type {Map<string, TimeWindow[]>} node key → its windows */ this.byNode = new Map();
     /** @type {Map<string, Set<string>>} holder → window ids */ this.byAgv = new Map();
     /** @type {Set<string>} node keys whose lists need sorting */ this.unsorted = new Set();
     /** True when a node gained its first window or lost its last: the Gantt rows change. */
@@ -29,7 +29,7 @@ export class WindowStore {
 
   values() { return this.byId.values(); }
 
-  /** Add a window, or replace the one with that id.  @param {string} id @param {Window} w */
+  /** Add a window, or replace the one with that id.  @param {string} id @param {TimeWindow} w */
   set(id, w) {
     if (this.byId.has(id)) this.delete(id);
     this.byId.set(id, w);
@@ -65,13 +65,13 @@ export class WindowStore {
     if (mine) for (const id of [...mine]) this.delete(id);
   }
 
-  /** @param {string} agv @returns {Window[]} */
+  /** @param {string} agv @returns {TimeWindow[]} */
   ofAgv(agv) {
-    return [...(this.byAgv.get(agv) || [])].map((id) => /** @type {Window} */ (this.byId.get(id)));
+    return [...(this.byAgv.get(agv) || [])].map((id) => /** @type {TimeWindow} */ (this.byId.get(id)));
   }
 
   /** The windows of a node, by start (sorted lazily, on the first read after a change).
-   *  @param {string} k a node key, String(id) @returns {Window[]} */
+   *  @param {string} k a node key, String(id) @returns {TimeWindow[]} */
   atNode(k) {
     const list = this.byNode.get(k);
     if (!list) return [];
