@@ -30,6 +30,22 @@ class EventLog:
     def last_id(self) -> int:
         return self._next - 1
 
+    @property
+    def keep(self) -> int:
+        return self._events.maxlen or 0
+
+    def export(self) -> tuple[list[Event], int]:
+        """The events kept and the next id: `restored` gives the same log (no listeners)."""
+        with self._lock:
+            return list(self._events), self._next
+
+    @classmethod
+    def restored(cls, events: list[Event], next_id: int, keep: int) -> EventLog:
+        log = cls(keep)
+        log._events.extend(events)
+        log._next = next_id
+        return log
+
     def append(self, type_: str, data: object) -> Event:
         with self._lock:
             event = Event(self._next, type_, data)

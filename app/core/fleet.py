@@ -9,6 +9,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
@@ -18,6 +19,16 @@ from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
+from app.core.journal import (
+    NO_JOURNAL,
+    SNAPSHOT_FORMAT,
+    FleetState,
+    Journal,
+    map_from_spec,
+    map_spec,
+    route_from_record,
+    route_record,
+)
 from app.core.kinematics import VehicleProfile
 from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
@@ -84,6 +95,7 @@ class Fleet:
         events_kept: int = 1000,
         execution: ExecutionModel | None = None,
         stations: tuple[int, ...] = (),
+        journal: Journal = NO_JOURNAL,
     ) -> None:
         self.map_id = map_id
         #: Nodes whose exact heuristic tables were built at registration (kept warm).
@@ -102,6 +114,8 @@ class Fleet:
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
         self._lock = threading.RLock()  # private: readers get snapshots
+        #: Where every change is recorded before it is answered (durability).
+        self.journal = journal
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
 
@@ -141,7 +155,9 @@ class Fleet:
                             t0, heading, algorithm, heuristic, self._standing_since(agv_id)),
                 self.cache, self.budget)
             if not dry_run:
+                record = route_record(planned.route)  # as planned: commit may re-time it
                 self._commit(planned)
+                self._record("route.commit", agv=agv_id, route=record)
             return planned.route.snapshot()
 
     def _route_of(self, agv_id: str) -> Route:
@@ -252,8 +268,14 @@ class Fleet:
                       held_from=old.held_from, reported=old.reported,
                       released_until=old.released_until, delay=old.delay,
                       order_updates=list(old.order_updates), order_id=old.order_id)
-        if dry_run:
-            return route
+        if not dry_run:
+            record = route_record(route)  # as planned: commit may re-time it
+            self._commit_replan(old, route)
+            self._record("route.replan", agv=agv_id, route=record)
+        return route
+
+    def _commit_replan(self, old: Route, route: Route) -> None:
+        agv_id = route.agv_id
         for window_id in old.window_ids:
             if self.table.get(window_id) is not None:
                 self.table.remove(window_id)
@@ -266,7 +288,6 @@ class Fleet:
         retimed = self.dispatch.propagate([agv_id])
         self._announce(retimed, skip=agv_id)
         self.dispatch.release_all()
-        return route
 
     def _place(self, route: Route, nodes: list[NodeWindow], lanes: list[LaneWindow],
                from_step: int) -> None:
@@ -300,11 +321,13 @@ class Fleet:
         with self._lock:
             route = self._route_of(agv_id)
             if self.confirmed and route.reported < len(route.steps) - 1:
-                return self._cut(route).snapshot()
-            self.routes.pop(agv_id)
-            self._release_all(agv_id)
-            self.events.append("route.released", route.snapshot())
-            self.dispatch.release_all()
+                route = self._cut(route)
+            else:
+                self.routes.pop(agv_id)
+                self._release_all(agv_id)
+                self.events.append("route.released", route.snapshot())
+                self.dispatch.release_all()
+            self._record("route.release", agv=agv_id)
             return route.snapshot()
 
     def _cut(self, route: Route) -> Route:
@@ -382,6 +405,7 @@ class Fleet:
             if route.cancelled and k == len(route.steps) - 1:
                 self._park_idle(route)
             self.dispatch.release_all()
+            self._record("report", agv=agv_id, node=node, time=time, step=k)
             return Report(agv_id, route.steps[k].node, time, late, released, retimed,
                           route.snapshot())
 
@@ -417,8 +441,9 @@ class Fleet:
         clock moves; on timetable maps the AGV's windows that ended by then are freed (v1).
         """
         with self._lock:
-            route = self._route_of(agv_id)
-            return self._time_report(route, float(at_time))
+            report = self._time_report(self._route_of(agv_id), float(at_time))
+            self._record("report_time", agv=agv_id, time=float(at_time))
+            return report
 
     def _time_report(self, route: Route, at_time: float) -> Report:
         self._advance_clock(at_time)
@@ -498,6 +523,7 @@ class Fleet:
                 route.steps[k].node], "until": until})
             self._announce(retimed)
             self.dispatch.release_all()
+            self._record("delay", agv=agv_id, node=node, until=until)
             return Report(agv_id, route.steps[k].node, None if now == -math.inf else now,
                           late, released, retimed, route.snapshot())
 
@@ -506,6 +532,7 @@ class Fleet:
         with self._lock:
             self._advance_clock(float(at_time))
             self.dispatch.release_all()
+            self._record("clock", time=float(at_time))
             return self.map_time
 
     def _advance_clock(self, at_time: float) -> None:
@@ -558,6 +585,7 @@ class Fleet:
             self.idle[agv_id] = idle
             self.events.append("agv.idle", idle)
             self._retime_after(window)
+            self._record("idle", agv=agv_id, node=node, heading=parsed, since=since)
             return idle
 
     def _retime_after(self, window: NodeWindow) -> None:
@@ -575,6 +603,7 @@ class Fleet:
             self._release_all(agv_id)
             self.events.append("agv.removed", {"agv_id": agv_id})
             self.dispatch.release_all()
+            self._record("agv.remove", agv=agv_id)
 
     def add_hold(self, holder: str, node: NodeId, start: float, end: float | None
                  ) -> NodeWindow:
@@ -598,6 +627,7 @@ class Fleet:
             self.dispatch.hold_pending[window.id] = bool(self.dispatch.hold_waits(window))
             self.events.append("hold.added", replace(window))
             self.dispatch.release_all()
+            self._record("hold.add", holder=holder, node=node, start=float(start), end=end)
             return replace(window)
 
     def remove_hold(self, window_id: str) -> NodeWindow:
@@ -614,6 +644,7 @@ class Fleet:
             self.dispatch.hold_pending.pop(window_id, None)
             self.events.append("hold.removed", replace(window))
             self.dispatch.release_all()
+            self._record("hold.remove", id=window_id)
             return window
 
     # -- queries: snapshots, safe to read outside the lock ---------------------------------
@@ -668,6 +699,7 @@ class Fleet:
             if after is None:
                 if not sent:
                     sent.append(route.released_until)
+                    self._record("order.sent", agv=agv_id, after=None)
                 return OrderUpdate(route.snapshot(), 0, 0, route.released_until)
             if after >= len(sent):
                 raise NotFound(f"update {after} of the order of AGV {agv_id!r} was never "
@@ -678,6 +710,7 @@ class Fleet:
             elif route.released_until > sent[after]:
                 released = route.released_until
                 sent.append(released)
+                self._record("order.sent", agv=agv_id, after=after)
             else:
                 return None
             first = min(sent[after], len(route.steps) - 1)
@@ -700,7 +733,88 @@ class Fleet:
     def prune(self, before: float) -> int:
         """Forget every window that ended before `before`."""
         with self._lock:
-            return self.table.prune(before)
+            count = self.table.prune(before)
+            self._record("prune", before=before)
+            return count
+
+
+    # -- durability: what is recorded, replayed and snapshotted (journal.py) ----------------
+    def _record(self, op: str, **args: Any) -> None:
+        self.journal.record(self.map_id, op, args)
+
+    def apply(self, op: str, args: dict[str, Any]) -> None:
+        """Replay one recorded operation (on a fleet with no journal: nothing is recorded
+        again). A route is committed as it was answered, never searched for again."""
+        a = args
+        with self._lock:
+            if op == "route.commit":
+                route = route_from_record(a["agv"], a["route"])
+                self._commit(PlannedRoute(route, *self.execution.windows(self.map, route)))
+            elif op == "route.replan":
+                old = self._route_of(a["agv"])
+                new = route_from_record(a["agv"], a["route"])
+                self._commit_replan(old, replace(
+                    new, start_time=old.start_time, start_heading=old.start_heading,
+                    held_from=old.held_from, reported=old.reported,
+                    released_until=old.released_until, delay=old.delay,
+                    order_updates=list(old.order_updates), order_id=old.order_id))
+            elif op == "route.release":
+                self.release_route(a["agv"])
+            elif op == "report":
+                self.report(a["agv"], a["node"], a["time"], a["step"])
+            elif op == "report_time":
+                self.report_time(a["agv"], a["time"])
+            elif op == "delay":
+                self.delay(a["agv"], a["node"], a["until"])
+            elif op == "clock":
+                self.advance_clock(a["time"])
+            elif op == "idle":
+                self.set_idle(a["agv"], a["node"], a["heading"], a["since"])
+            elif op == "agv.remove":
+                self.remove_agv(a["agv"])
+            elif op == "hold.add":
+                self.add_hold(a["holder"], a["node"], a["start"], a["end"])
+            elif op == "hold.remove":
+                self.remove_hold(a["id"])
+            elif op == "order.sent":
+                self.order_update(a["agv"], a["after"])
+            elif op == "prune":
+                self.prune(a["before"])
+            else:
+                raise ValueError(f"unknown operation {op!r}")
+
+    def capture(self) -> FleetState:
+        """This map's state as plain data (a consistent copy: taken under the lock)."""
+        with self._lock:
+            windows, next_id = self.table.export()
+            events, next_event = self.events.export()
+            return FleetState(
+                SNAPSHOT_FORMAT,
+                map_spec(self.map_id, self.map, self.profile, self.execution, self.stations),
+                windows, next_id,
+                {agv: r.snapshot() for agv, r in self.routes.items()},
+                {agv: replace(i) for agv, i in self.idle.items()},
+                self.map_time, events, next_event, dict(self.dispatch.hold_pending))
+
+    @classmethod
+    def restore(cls, state: FleetState, cache: HeuristicCache, budget: PlanningBudget,
+                max_agvs: int, clock: Callable[[], float], journal: Journal = NO_JOURNAL
+                ) -> Fleet:
+        """A fleet with the state `capture` took (its map built anew from the spec)."""
+        wmap, profile, execution, stations = map_from_spec(state.spec)
+        fleet = cls(state.spec["id"], wmap, profile, cache, budget, max_agvs, clock,
+                    execution=execution, stations=stations, journal=journal)
+        fleet.table = ReservationTable.restored(fleet.table.clearance, state.windows,
+                                                state.next_window_id)
+        fleet.routes.update(state.routes)
+        fleet.idle.update(state.idle)
+        fleet.map_time = state.map_time
+        fleet.events = EventLog.restored(state.events, state.next_event_id,
+                                         fleet.events.keep)
+        fleet.dispatch = Dispatcher(wmap, fleet.execution, fleet.table, fleet.routes,
+                                    fleet.events, lambda: fleet.map_time)
+        fleet.dispatch.hold_pending.update(state.hold_pending)
+        return fleet
 
 
 def _of_a_route(window: NodeWindow | LaneWindow) -> bool:

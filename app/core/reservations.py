@@ -8,10 +8,9 @@ are derived from its windows and cached until they change. Every window has an i
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from sortedcontainers import SortedKeyList
 
@@ -123,11 +122,26 @@ class ReservationTable:
         self._holder_nodes: dict[str, dict[int, int]] = {}
         self._safe_cache: dict[int, SafeIntervals] = {}
         self._endless: dict[str, NodeWindow] = {}  # node windows with no end, by id
-        self._ids = itertools.count(1)
+        self._next_id = 1
 
     # -- adding and removing ---------------------------------------------------------------
     def next_id(self) -> str:
-        return f"r-{next(self._ids)}"
+        self._next_id += 1
+        return f"r-{self._next_id - 1}"
+
+    def export(self) -> tuple[list[NodeWindow | LaneWindow], int]:
+        """Copies of every window, in the order they were (last) added, and the next id
+        number: `restored` builds the same table from them."""
+        return [replace(w) for w in self._by_id.values()], self._next_id
+
+    @classmethod
+    def restored(cls, clearance: float, windows: Iterable[NodeWindow | LaneWindow],
+                 next_id: int) -> ReservationTable:
+        table = cls(clearance)
+        for window in windows:  # each keeps its place in the passing order (`order`)
+            table.add(window)
+        table._next_id = next_id
+        return table
 
     def add(self, window: NodeWindow | LaneWindow) -> None:
         self._by_id[window.id] = window

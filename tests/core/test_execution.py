@@ -57,6 +57,7 @@ from app.core import (
 )
 from app.core import grid_map as core_grid_map
 from app.core.execution import ExecutionModel
+from app.core.journal import NO_JOURNAL, Journal
 from tests.support.checker import (
     as_map,
     check_remaining_kinematics,
@@ -90,9 +91,10 @@ EXAMPLES = settings(deadline=None, derandomize=True, max_examples=1000,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.filter_too_much])
 
-def exec_fleet(wmap: WarehouseMap, profile: VehicleProfile, mode: str) -> Fleet:
+def exec_fleet(wmap: WarehouseMap, profile: VehicleProfile, mode: str,
+               journal: Journal = NO_JOURNAL) -> Fleet:
     return Fleet("exec", wmap, profile, HeuristicCache(),
-                 execution=ExecutionModel.build(mode, profile))
+                 execution=ExecutionModel.build(mode, profile), journal=journal)
 
 
 # =========================================================================== the driver
@@ -508,12 +510,13 @@ def cases(draw: st.DrawFn, longest: float, holds: bool = False,
     )
 
 
-def build(case: Case, mode: str) -> tuple[Fleet, list[str], Disruptions]:
+def build(case: Case, mode: str, journal: Journal = NO_JOURNAL
+          ) -> tuple[Fleet, list[str], Disruptions]:
     """Register every AGV standing at its start (all along), plan the case's routes in
     order (an AGV the planner refuses leaves the floor) and map the disruptions onto the
     steps the routes have (never the goal)."""
     profile = PROFILES[case.profile]
-    fl = exec_fleet(case.spec.build(), profile, mode)
+    fl = exec_fleet(case.spec.build(), profile, mode, journal)
     for i, (start, _, _) in enumerate(case.requests):
         fl.set_idle(f"V{i}", start)
     place_holds(fl, [h for h in case.holds if h[3]])
@@ -555,9 +558,10 @@ def place_holds(fl: Fleet, holds: list[tuple[int, float, float, bool]]) -> None:
 
 
 def eager_run(case: Case, mode: str, reference: bool = False,
-              strict_release: bool = False) -> tuple[Fleet, Execution]:
+              strict_release: bool = False, journal: Journal = NO_JOURNAL
+              ) -> tuple[Fleet, Execution]:
     note(f"case: {case!r}")
-    fl, agvs, plan = build(case, mode)
+    fl, agvs, plan = build(case, mode, journal)
     note(f"routes: { {a: steps_of(fl, a) for a in agvs} }")
     note(f"disruptions: {plan}")
     legs: dict[str, list[int]] = {}

@@ -1,0 +1,99 @@
+"""Durability in the core (app/core/journal.py): replaying a map's recorded operations on a
+fresh fleet, or on a snapshot taken part way, rebuilds exactly the state the live fleet
+has — windows with their ids and passing order, routes with their re-timed steps and
+releases, idle AGVs, holds pending or active, the clock, the event log with its ids — on
+random operation sequences and on eager executions with delays, breakdowns, holds and next
+routes, in both execution modes. And nothing is recorded for what fails or changes
+nothing."""
+
+from __future__ import annotations
+
+import pickle
+from dataclasses import dataclass, field
+from typing import Any
+
+import pytest
+from hypothesis import given, note, settings
+from hypothesis import strategies as st
+
+from app.core import CoreError, Fleet, HeuristicCache, PlanningBudget
+from app.core.journal import FleetState
+from tests.core.test_execution import EXAMPLES, cases, eager_run
+from tests.core.test_properties import apply, scenarios
+from tests.support.core_helpers import fleet
+from tests.support.properties import COMMON, PROFILES, MapSpec
+
+
+@dataclass
+class ListJournal:
+    ops: list[tuple[str, str, dict[str, Any]]] = field(default_factory=list)
+
+    def record(self, map_id: str, op: str, args: dict[str, Any]) -> None:
+        # Through pickle, as the store keeps them: what is replayed is a copy.
+        self.ops.append((map_id, op, pickle.loads(pickle.dumps(args))))
+
+
+def replayed(live: Fleet, ops: list[tuple[str, str, dict[str, Any]]],
+             start: FleetState | None = None) -> Fleet:
+    if start is None:
+        fresh = Fleet(live.map_id, live.map, live.profile, HeuristicCache(),
+                      execution=live.execution)
+    else:
+        fresh = Fleet.restore(pickle.loads(pickle.dumps(start)), HeuristicCache(),
+                              PlanningBudget(), live.max_agvs, live.clock)
+    for _, op, args in ops:
+        fresh.apply(op, args)
+    return fresh
+
+
+def assert_same(live: Fleet, other: Fleet) -> None:
+    a, b = live.capture(), other.capture()
+    for name in FleetState.__slots__:  # type: ignore[attr-defined]
+        assert getattr(a, name) == getattr(b, name), name
+
+
+@settings(max_examples=150, **COMMON)  # type: ignore[arg-type]
+@given(scenario=scenarios())
+def test_replaying_operation_sequences_rebuilds_the_state(
+    scenario: tuple[MapSpec, str, list[tuple[Any, ...]]],
+) -> None:
+    spec, profile, ops = scenario
+    journal = ListJournal()
+    fl = Fleet("test", spec.build(), PROFILES[profile], HeuristicCache(), journal=journal)
+    snapshots: list[tuple[int, FleetState]] = [(0, fl.capture())]
+    for op in ops:
+        count = len(journal.ops)
+        try:
+            apply(fl, op)
+        except CoreError:
+            assert len(journal.ops) == count, f"{op} failed but was recorded"
+        snapshots.append((len(journal.ops), fl.capture()))
+    note(repr(journal.ops))
+    assert_same(fl, replayed(fl, journal.ops))
+    # From a snapshot part way, with the operations after it.
+    at, state = snapshots[len(snapshots) // 2]
+    assert_same(fl, replayed(fl, journal.ops[at:], state))
+
+
+@settings(EXAMPLES, max_examples=150)
+@given(case=cases(longest=6.0, holds=True, lifelong=True),
+       mode=st.sampled_from(["confirmed", "timetable"]))
+def test_replaying_an_eager_execution_rebuilds_the_state(case: Any, mode: str) -> None:
+    journal = ListJournal()
+    fl, _ = eager_run(case, mode, journal=journal)
+    assert_same(fl, replayed(fl, journal.ops))
+
+
+def test_what_fails_or_changes_nothing_is_not_recorded() -> None:
+    journal = ListJournal()
+    fl = fleet()
+    fl.journal = journal
+    fl.plan("A", 1, 8, 0.0, dry_run=True)
+    with pytest.raises(CoreError):
+        fl.plan("B", 1, 1000, 0.0)
+    route = fl.plan("A", 1, 8, 0.0)
+    fl.report("A", 1)  # its start again: a repeat
+    fl.order_update("A", None)
+    fl.order_update("A", None)  # update 0 asked again: the same one
+    assert [op for _, op, _ in journal.ops] == ["route.commit", "order.sent"]
+    assert journal.ops[0][2]["route"]["steps"][-1][1] == route.arrival_time
