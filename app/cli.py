@@ -47,6 +47,7 @@ def openapi_text(app: FastAPI | None = None) -> str:
 
 def _serve(args: argparse.Namespace) -> int:
     from app.main import create_app
+    from app.storage import StateUnreadable
 
     overrides: dict[str, Any] = {}
     if args.host is not None:
@@ -58,7 +59,11 @@ def _serve(args: argparse.Namespace) -> int:
     if args.log_level is not None:
         overrides["log_level"] = args.log_level
     settings = Settings(**overrides)
-    app = create_app(settings)
+    try:
+        app = create_app(settings)
+    except StateUnreadable as exc:
+        print(f"agv-planner: {exc}", file=sys.stderr)
+        return 2
     config = uvicorn.Config(app, host=settings.host, port=settings.port,
                             log_level=settings.log_level, workers=1,
                             timeout_graceful_shutdown=10)

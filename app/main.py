@@ -1,7 +1,7 @@
 """The FastAPI app: `create_app(settings)` builds one; `app` is the default instance, with
 the paper's 8×8 grid preloaded as map `paper-8x8` (AGV_DEMO_MAP=false turns that off).
 
-State lives in memory, in the app: run one worker.
+State lives in memory, in the app (and with AGV_STATE_PATH on disk too): run one worker.
 """
 
 from __future__ import annotations
@@ -28,7 +28,9 @@ from app.api.openapi import TAGS, install_openapi
 from app.api.routes import agvs, clock, events, health, maps, reservations, routes, web
 from app.api.routes.web import STATIC_DIR
 from app.core import HeuristicCache, MapRegistry, PlanningBudget, VehicleProfile, grid_map
+from app.core.journal import NO_JOURNAL, ReplayFailed
 from app.settings import Settings
+from app.storage import SqliteStore, StateUnreadable
 from app.version import VERSION
 
 __all__ = ["DEMO_MAP_ID", "app", "create_app"]
@@ -53,14 +55,27 @@ When the service runs with API keys (`AGV_API_KEYS`), every `/v1` request needs
 
 
 def _registry(settings: Settings) -> MapRegistry:
-    return MapRegistry(
+    """The maps, restored from AGV_STATE_PATH when it is set (StateUnreadable if the file
+    cannot be read back: the service must not start on a state it cannot trust)."""
+    store = None
+    if settings.state_path:
+        store = SqliteStore(settings.state_path, settings.state_compact_ops)
+    registry = MapRegistry(
         max_maps=settings.max_maps,
         max_nodes=settings.max_nodes,
         max_agvs=settings.max_agvs,
         budget=PlanningBudget(settings.planning_max_expansions,
                               settings.planning_max_seconds),
         cache=HeuristicCache(max_bytes=settings.heuristic_cache_mb * 2**20),
+        store=store or NO_JOURNAL,
     )
+    if store is not None:
+        try:
+            registry.restore((m.map_id, m.snapshot, m.ops) for m in store.load())
+        except ReplayFailed as exc:
+            raise StateUnreadable(settings.state_path, str(exc)) from exc
+        log.info("restored %d maps from %s", len(registry.all()), settings.state_path)
+    return registry
 
 
 def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
@@ -84,7 +99,7 @@ def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
     state = AppState(settings=settings, registry=_registry(settings))
-    if settings.demo_map:
+    if settings.demo_map and DEMO_MAP_ID not in state.registry:  # (kept across restarts)
         state.registry.add(grid_map(8, 8), VehicleProfile(), DEMO_MAP_ID)
 
     @contextlib.asynccontextmanager
@@ -95,6 +110,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         yield
         state.ready = False
         state.streams.close_all()
+        state.registry.store.close()  # (a clean stop folds the WAL into the file)
 
     app = FastAPI(
         title="agv-planner",
@@ -145,4 +161,14 @@ def _install_offline_docs(app: FastAPI) -> None:
         )
 
 
-app = create_app()
+def __getattr__(name: str) -> FastAPI:
+    """`app`, the default instance, is made on first use (`uvicorn app.main:app`), not on
+    import: importing create_app must not open the state file a second time."""
+    if name == "app":
+        global app
+        app = create_app()
+        return app
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+app: FastAPI

@@ -50,6 +50,12 @@ class Settings(BaseSettings):
         "agv-planner", description="VDA 5050 `manufacturer` of the orders the service answers "
         "(default of the `manufacturer` query parameter)."
     )
+    state_path: str = Field(
+        "", description="SQLite file the service keeps its state in (every answered change "
+        "is on disk first; restored on start). Empty: memory only.")
+    state_compact_ops: int = Field(
+        5000, ge=1, description="Operations recorded for a map before they are replaced "
+        "by a snapshot of it (keeps the state file small).")
     events_keepalive_seconds: float = Field(
         15.0, gt=0, description="A comment line on an idle event stream this often."
     )

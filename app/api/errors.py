@@ -16,6 +16,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.core import errors as core
+from app.storage import StoreFailed
 
 __all__ = [
     "PROBLEM_MEDIA_TYPE",
@@ -90,6 +91,10 @@ _TYPES = [
                 "(AGV_PLANNING_MAX_EXPANSIONS, AGV_PLANNING_MAX_SECONDS); nothing was "
                 "committed. `expanded` and `elapsed_ms` say how far it got."),
     ProblemType("not-ready", 503, "Not ready", "The service is starting or shutting down."),
+    ProblemType("state-store-failed", 503, "State could not be saved",
+                "The state file (AGV_STATE_PATH) failed to take a change: it was not "
+                "answered as done, and no later change is taken until the service is "
+                "restarted (which restores every change answered before)."),
 ]
 PROBLEM_TYPES: dict[str, ProblemType] = {t.slug: t for t in _TYPES}
 
@@ -178,6 +183,12 @@ async def _api_problem(request: Request, exc: Exception) -> JSONResponse:
                             exc.headers, **exc.extra)
 
 
+async def _store_failed(request: Request, exc: Exception) -> JSONResponse:
+    log.error("state store: %s", exc)
+    return await _api_problem(request, ApiProblem("state-store-failed", str(exc),
+                                                  headers={"Retry-After": "30"}))
+
+
 async def _core_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, core.CoreError)
     return await _api_problem(request, core_problem(exc))
@@ -263,6 +274,7 @@ async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
 def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ApiProblem, _api_problem)
     app.add_exception_handler(core.CoreError, _core_error)
+    app.add_exception_handler(StoreFailed, _store_failed)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_exception_handler(Exception, _unexpected)

@@ -15,6 +15,7 @@ which the store pickles; `restore` builds a fleet from it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any, Protocol
 
@@ -31,6 +32,8 @@ __all__ = [
     "FleetState",
     "Journal",
     "MapSpec",
+    "ReplayFailed",
+    "Store",
     "map_from_spec",
     "map_spec",
     "route_from_record",
@@ -49,13 +52,37 @@ class Journal(Protocol):
     def record(self, map_id: str, op: str, args: dict[str, Any]) -> None: ...
 
 
+class Store(Journal, Protocol):
+    """A journal that also keeps snapshots: it asks a map for one (`attach`: the fleet's
+    `capture`) when the map's operations pile up, and drops a removed map (`forget`)."""
+
+    def attach(self, map_id: str, capture: Callable[[], FleetState]) -> None: ...
+
+    def forget(self, map_id: str) -> None: ...
+
+    def close(self) -> None: ...
+
+
 class _NoJournal:
     def record(self, map_id: str, op: str, args: dict[str, Any]) -> None:
         return None
 
+    def attach(self, map_id: str, capture: Callable[[], FleetState]) -> None:
+        return None
+
+    def forget(self, map_id: str) -> None:
+        return None
+
+    def close(self) -> None:
+        return None
+
 
 #: Memory only: nothing is recorded.
-NO_JOURNAL: Journal = _NoJournal()
+NO_JOURNAL: Store = _NoJournal()
+
+
+class ReplayFailed(Exception):
+    """A recorded operation could not be replayed: the record does not fit this code."""
 
 
 # -- maps ---------------------------------------------------------------------------------------

@@ -6,13 +6,15 @@ from __future__ import annotations
 import itertools
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
 
 from app.core.errors import Conflict, InvalidMap, LimitReached, NotFound
 from app.core.execution import ExecutionModel
 from app.core.fleet import Fleet
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicCache
+from app.core.journal import NO_JOURNAL, FleetState, ReplayFailed, Store, map_from_spec, map_spec
 from app.core.kinematics import VehicleProfile
 from app.core.search_stats import PlanningBudget
 
@@ -28,6 +30,7 @@ class MapRegistry:
         budget: PlanningBudget | None = None,
         cache: HeuristicCache | None = None,
         clock: Callable[[], float] = time.time,
+        store: Store = NO_JOURNAL,
     ) -> None:
         self.max_maps = max_maps
         self.max_nodes = max_nodes
@@ -36,6 +39,8 @@ class MapRegistry:
         # Not `cache or …`: an empty cache is falsy (it has a length).
         self.cache = cache if cache is not None else HeuristicCache()
         self.clock = clock
+        #: Where every map's changes are recorded (memory only: nowhere).
+        self.store = store
         self._fleets: dict[str, Fleet] = {}
         self._lock = threading.Lock()
         self._ids = itertools.count(1)
@@ -73,7 +78,12 @@ class MapRegistry:
                 raise LimitReached(f"the service already holds {self.max_maps} maps, the "
                                    "limit", remedy="remove-a-map")
             fleet = Fleet(map_id, wmap, profile, self.cache, self.budget, self.max_agvs,
-                          self.clock, execution=execution, stations=stations)
+                          self.clock, execution=execution, stations=stations,
+                          journal=self.store)
+            # Recorded under the registry's lock: before any change of the new map.
+            self.store.record(map_id, "map.add",
+                              map_spec(map_id, wmap, profile, fleet.execution, stations))
+            self.store.attach(map_id, fleet.capture)
             self._fleets[map_id] = fleet
             return fleet
 
@@ -85,12 +95,49 @@ class MapRegistry:
 
     def remove(self, map_id: str) -> Fleet:
         with self._lock:
-            fleet = self._fleets.pop(map_id, None)
-        if fleet is None:
-            raise NotFound(f"no map {map_id!r}")
+            if map_id not in self._fleets:
+                raise NotFound(f"no map {map_id!r}")
+            self.store.forget(map_id)
+            fleet = self._fleets.pop(map_id)
         self.cache.forget_map(fleet.map)
         return fleet
+
+    def __contains__(self, map_id: object) -> bool:
+        return map_id in self._fleets
 
     def all(self) -> list[Fleet]:
         with self._lock:
             return list(self._fleets.values())
+
+    def restore(self, maps: Iterable[tuple[str, FleetState | None,
+                                           list[tuple[str, dict[str, Any]]]]]) -> None:
+        """Rebuild maps from a store: each from its snapshot (or its registration) and the
+        operations recorded after it, replayed in order with nothing recorded again.
+        Raises ReplayFailed naming the map and the operation that does not fit."""
+        for map_id, snapshot, ops in maps:
+            try:
+                if snapshot is not None:
+                    fleet = Fleet.restore(snapshot, self.cache, self.budget, self.max_agvs,
+                                          self.clock)
+                else:
+                    wmap, profile, execution, stations = map_from_spec(ops[0][1])
+                    fleet = Fleet(map_id, wmap, profile, self.cache, self.budget,
+                                  self.max_agvs, self.clock, execution=execution,
+                                  stations=stations)
+                    ops = ops[1:]
+                for i, (op, args) in enumerate(ops):
+                    try:
+                        fleet.apply(op, args)
+                    except Exception as exc:
+                        raise ReplayFailed(f"map {map_id!r}: operation {i + 1} ({op}) does "
+                                           f"not replay: {type(exc).__name__}: {exc}") from exc
+            except ReplayFailed:
+                raise
+            except Exception as exc:
+                raise ReplayFailed(f"map {map_id!r} cannot be rebuilt: "
+                                   f"{type(exc).__name__}: {exc}") from exc
+            self.cache.pin(fleet.map, fleet.profile, fleet.stations)
+            fleet.journal = self.store
+            self.store.attach(map_id, fleet.capture)
+            with self._lock:
+                self._fleets[map_id] = fleet

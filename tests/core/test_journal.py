@@ -97,3 +97,26 @@ def test_what_fails_or_changes_nothing_is_not_recorded() -> None:
     fl.order_update("A", None)  # update 0 asked again: the same one
     assert [op for _, op, _ in journal.ops] == ["route.commit", "order.sent"]
     assert journal.ops[0][2]["route"]["steps"][-1][1] == route.arrival_time
+
+
+def test_replaying_order_updates_and_a_replan_rebuilds_the_state() -> None:
+    from app.core import VehicleProfile, grid_map
+    from app.core.execution import ExecutionModel
+
+    profile = VehicleProfile(speed=1.0, acceleration=None, deceleration=None,
+                             rotation_time=0.0, clearance=0.5)
+    journal = ListJournal()
+    fl = Fleet("vda", grid_map(4, 4), profile, HeuristicCache(),
+               execution=ExecutionModel.build("confirmed", profile, release_horizon=1),
+               journal=journal)
+    fl.plan("A", 1, 4, 0.0)
+    fl.order_update("A", None)
+    fl.report("A", 2, time=1.0)
+    assert fl.order_update("A", 0) is not None  # update 1: released further
+    released = fl.routes["A"].released_until
+    fl.plan("A", fl.map.node_ids[fl.routes["A"].steps[released].node], 16, replan=True)
+    fl.delay("A", None, 5.0)
+    ops = [op for _, op, _ in journal.ops]
+    assert ops == ["route.commit", "order.sent", "report", "order.sent", "route.replan",
+                   "delay"]
+    assert_same(fl, replayed(fl, journal.ops))
