@@ -12,8 +12,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# `make run` keeps the service's state in this file (git-ignored) and restores it on the
+# next start; `AGV_STATE_PATH= make run` keeps it in memory only.
+AGV_STATE_PATH ?= .state/agv-planner.sqlite
+
 run: $(STAMP)
-	$(BIN)/agv-planner serve
+	AGV_STATE_PATH='$(AGV_STATE_PATH)' $(BIN)/agv-planner serve
 
 lint: $(STAMP)
 	$(BIN)/ruff check app tests $(wildcard bench)

@@ -1,4 +1,4 @@
-"""Run every benchmark (issues 2, 5 and 10), rewrite docs/benchmarks.md's tables and the plots.
+"""Run every benchmark (issues 2, 5, 10 and 14), rewrite docs/benchmarks.md's tables and the plots.
 
     make bench                      # = .venv/bin/python bench/run_all.py
     .venv/bin/python bench/run_all.py [--full] [--jobs 2] [--docs DIR] [--keep DIR]
@@ -42,6 +42,7 @@ QUICK: dict[str, list[str]] = {
     "peers": ["peers_bench.py", "--counts", "50,100", "--horizon", "300"],
     "algorithms": ["algorithms_bench.py", "--counts", "25,50,100"],
     "profile": ["profile_core.py", "--queries", "30"],
+    "durability": ["durability_bench.py", "--rounds", "7", "--commits", "200"],
     **{f"lifelong-{mode}-{ticks}": ["lifelong.py", "--instance", LORR, "--ticks", str(ticks),
                                     "--mode", mode]
        for mode, ticks in (("confirmed", 5000), ("confirmed", 1000), ("timetable", 1000))},
@@ -56,7 +57,8 @@ FULL: dict[str, list[str]] = {
 }
 # The longest first: it takes one worker for most of the run, the rest share the other.
 ORDER = ("lifelong-confirmed-5000", "lifelong-timetable-5000", "scale", "heuristics", "core",
-         "peers", "algorithms", "profile", "lifelong-confirmed-1000", "lifelong-timetable-1000")
+         "peers", "algorithms", "profile", "durability", "lifelong-confirmed-1000",
+         "lifelong-timetable-1000")
 
 
 def run_one(name: str, args: list[str], out_dir: Path) -> dict[str, Any]:
@@ -327,6 +329,24 @@ def sec_profile(r: dict[str, Any]) -> str:
     ])
 
 
+def sec_durability(r: dict[str, Any]) -> str:
+    d = r["data"]
+    med = d["median"]
+    rows = [[mode, f(med[mode], 0), f(min(d["rates"][mode]), 0), f(max(d["rates"][mode]), 0)]
+            for mode in ("off", "on")]
+    return "\n".join([
+        "### Issue 14, durability: commits per second, state on disk vs in memory\n",
+        f"`{r['command']}` ({r['seconds']:.0f} s): the whole API in process (TestClient) on the "
+        "8×8 demo map, each commit a `POST …/routes` then its `DELETE` (both journaled: one "
+        f"SQLite transaction each, WAL, synchronous=FULL); {d['rounds']} rounds of "
+        f"{d['commits']} commits per mode, the modes alternating.\n",
+        table(["AGV_STATE_PATH", "commits/s, median", "min", "max"], rows),
+        f"\n- on / off: **{f(d['ratio'])}** (goal ≥ 0.8: {'met' if d['ratio_ok'] else 'missed'}); "
+        f"on: **{f(med['on'], 0)} commits/s** (goal ≥ 200: "
+        f"{'met' if d['rate_ok'] else 'missed'})",
+    ])
+
+
 def machine(load_start: float | None = None) -> str:
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -424,6 +444,8 @@ def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]]
         parts += [sec_scale(scale_runs), ""]
     if results.get("profile", {}).get("data"):
         parts += [sec_profile(results["profile"]), ""]
+    if results.get("durability", {}).get("data"):
+        parts += [sec_durability(results["durability"]), ""]
     lifelong = [r for n, r in sorted(results.items()) if n.startswith("lifelong")]
     done = [r for r in lifelong if r.get("data")]
     if done:

@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parents[2]
 __all__ = ["ROOT", "free_port", "make_app", "server_env", "subprocess_server",
            "threaded_server", "wait_healthy"]
 #: The settings tests start from: the environment of whoever runs them does not leak in.
-BASE: dict[str, Any] = {"api_keys": [], "demo_map": True, "host": "127.0.0.1", "port": 8000}
+BASE: dict[str, Any] = {"api_keys": [], "demo_map": True, "host": "127.0.0.1", "port": 8000,
+                        "state_path": ""}
 
 
 def make_app(**overrides: Any) -> FastAPI:
