@@ -50,8 +50,8 @@ clock (the server's Unix clock when left out); node ids are integers or strings.
 
 Errors are RFC 9457 `application/problem+json`; `GET /problems/{slug}` describes each type.
 When the service runs with API keys (`AGV_API_KEYS`), every `/v1` request needs
-`Authorization: Bearer <key>`. State is in memory (and with AGV_STATE_PATH in an SQLite file, restored on start): the
-service runs as one process.
+`Authorization: Bearer <key>`. State is in memory (and with AGV_STATE_PATH in an SQLite
+file too, restored on start): the service runs as one process.
 """
 
 
