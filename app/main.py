@@ -23,9 +23,20 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.deps import AppState
 from app.api.errors import install_error_handlers
+from app.api.metrics import MetricsMiddleware
 from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
 from app.api.openapi import TAGS, install_openapi
-from app.api.routes import agvs, clock, events, health, maps, reservations, routes, web
+from app.api.routes import (
+    agvs,
+    clock,
+    events,
+    health,
+    maps,
+    metrics,
+    reservations,
+    routes,
+    web,
+)
 from app.api.routes.web import STATIC_DIR
 from app.core import HeuristicCache, MapRegistry, PlanningBudget, VehicleProfile, grid_map
 from app.core.journal import NO_JOURNAL, ReplayFailed
@@ -127,14 +138,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _install_offline_docs(app)
     app.state.agv = state
     install_error_handlers(app)
-    for module in (maps, routes, reservations, agvs, clock, events, health, web):
+    for module in (maps, routes, reservations, agvs, clock, events, health, metrics, web):
         app.include_router(module.router)
     if STATIC_DIR.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     install_openapi(app)
-    # Added last = outermost: the API key is checked before anything else.
+    # Added later = further out: the API key is checked before anything but the metrics.
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     app.add_middleware(ApiKeyMiddleware, keys=settings.api_keys)
+    app.add_middleware(MetricsMiddleware, metrics=state.metrics)  # counts the 401s too
     return app
 
 

@@ -8,6 +8,7 @@ from typing import Annotated
 from fastapi import Depends, Path, Request
 
 from app.api.errors import ApiProblem
+from app.api.metrics import Metrics
 from app.api.streams import EventStreams
 from app.core import Fleet, MapRegistry
 from app.core.graph import NodeId as CoreNodeId
@@ -32,6 +33,10 @@ class AppState:
     registry: MapRegistry
     streams: EventStreams = field(default_factory=EventStreams)
     ready: bool = True
+    metrics: Metrics = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.metrics = Metrics(self.registry.all)
 
 
 # Dependencies are `async def` on purpose: FastAPI runs a plain `def` dependency in the

@@ -16,6 +16,8 @@ from app.api.errors import problem_response
 __all__ = ["ApiKeyMiddleware", "BodyLimitMiddleware"]
 
 PROTECTED_PREFIX = "/v1"
+#: Outside /v1, also behind the keys: Prometheus scrapes with a bearer token.
+PROTECTED_PATHS = frozenset({"/metrics"})
 
 
 def _is_events_path(path: str) -> bool:
@@ -24,8 +26,8 @@ def _is_events_path(path: str) -> bool:
 
 class ApiKeyMiddleware:
     """When keys are configured, every `/v1` request needs `Authorization: Bearer <key>`
-    (the events stream also takes `?access_token=<key>`): missing or malformed → 401 with
-    `WWW-Authenticate: Bearer`, unknown → 403. Everything outside `/v1` stays open."""
+    and `/metrics` (the events stream also takes `?access_token=<key>`): missing or malformed
+    → 401 with `WWW-Authenticate: Bearer`, unknown → 403. Everything else stays open."""
 
     def __init__(self, app: ASGIApp, keys: Iterable[str]) -> None:
         self.app = app
@@ -44,7 +46,8 @@ class ApiKeyMiddleware:
             await self.app(scope, receive, send)
             return
         path: str = scope.get("path", "")
-        if not (path == PROTECTED_PREFIX or path.startswith(PROTECTED_PREFIX + "/")):
+        if not (path == PROTECTED_PREFIX or path.startswith(PROTECTED_PREFIX + "/")
+                or path in PROTECTED_PATHS):
             await self.app(scope, receive, send)
             return
         key: str | None = None

@@ -24,7 +24,7 @@ TAGS = [
     {"name": "execution", "description": "The map's clock (reports and heartbeats): release "
      "and re-timing when the fleet runs off its timetable (planning-model §7)."},
     {"name": "events", "description": "A live Server-Sent Events stream of every change."},
-    {"name": "operations", "description": "Health, readiness, problem types."},
+    {"name": "operations", "description": "Health, readiness, metrics, problem types."},
     {"name": "web", "description": "The web view."},
 ]
 

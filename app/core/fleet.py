@@ -116,6 +116,8 @@ class Fleet:
         self._lock = threading.RLock()  # private: readers get snapshots
         #: Where every change is recorded before it is answered (durability).
         self.journal = journal
+        #: Routes re-timed since the fleet was made (for metrics).
+        self.retimings = 0
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
 
@@ -543,6 +545,7 @@ class Fleet:
     def _announce(self, retimed: list[str], skip: str | None = None) -> None:
         for agv in retimed:
             if agv != skip and agv in self.routes:
+                self.retimings += 1
                 self.events.append("route.retimed", self.routes[agv].snapshot())
 
     def _release_all(self, agv_id: str) -> None:
@@ -679,6 +682,10 @@ class Fleet:
         """(AGVs, routes) on the map. No lock (a search may hold it for seconds): len() is
         atomic, and an AGV is either routed or idle, never both."""
         return len(self.routes) + len(self.idle), len(self.routes)
+
+    def window_count(self) -> int:
+        """Windows held (node and lane); no lock, as `counts`."""
+        return len(self.table)
 
     def reservation(self, window_id: str) -> NodeWindow:
         """One node window by id, of any kind (NotFound if there is none)."""

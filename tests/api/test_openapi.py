@@ -90,7 +90,7 @@ def test_every_operation_is_documented(doc: dict[str, Any]) -> None:
         "get_reservation",
         "delete_hold", "list_agvs", "get_agv", "set_agv_idle", "remove_agv",
         "report_progress", "report_delay", "get_clock", "advance_clock", "stream_events",
-        "healthz", "readyz", "get_problem_type",
+        "healthz", "readyz", "get_problem_type", "get_metrics",
         "web_page"}
 
 

@@ -60,12 +60,14 @@ router = APIRouter(prefix="/v1/maps/{map_id}/routes", tags=["routes"])
                    "budget (`expanded`, `elapsed_ms`); nothing committed."),
     },
 )
-def plan_route(body: RouteCreate, fleet: FleetDep, response: Response) -> RoutePublic:
+def plan_route(body: RouteCreate, fleet: FleetDep, state: StateDep,
+               response: Response) -> RoutePublic:
     start = resolve_node(fleet, body.start)
     goal = resolve_node(fleet, body.goal)
     heading = body.start_heading if "start_heading" in body.model_fields_set else UNSET
     route = fleet.plan(body.agv_id, start, goal, body.start_time, heading, body.algorithm,
                        body.heuristic, body.dry_run, replan=body.replan)
+    state.metrics.planned(route.stats)
     if body.dry_run:
         response.status_code = status.HTTP_200_OK
     else:
