@@ -23,6 +23,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.deps import AppState
 from app.api.errors import install_error_handlers
+from app.api.idempotency import IdempotencyMiddleware, MemoryAnswers
 from app.api.metrics import MetricsMiddleware
 from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
 from app.api.openapi import TAGS, install_openapi
@@ -66,7 +67,7 @@ file too, restored on start): the service runs as one process.
 """
 
 
-def _registry(settings: Settings) -> MapRegistry:
+def _registry(settings: Settings) -> tuple[MapRegistry, SqliteStore | None]:
     """The maps, restored from AGV_STATE_PATH when it is set (StateUnreadable if the file
     cannot be read back: the service must not start on a state it cannot trust)."""
     store = None
@@ -87,7 +88,7 @@ def _registry(settings: Settings) -> MapRegistry:
         except ReplayFailed as exc:
             raise StateUnreadable(settings.state_path, str(exc)) from exc
         log.info("restored %d maps from %s", len(registry.all()), settings.state_path)
-    return registry
+    return registry, store
 
 
 def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
@@ -110,7 +111,8 @@ def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
-    state = AppState(settings=settings, registry=_registry(settings))
+    registry, store = _registry(settings)
+    state = AppState(settings=settings, registry=registry)
     if settings.demo_map and DEMO_MAP_ID not in state.registry:  # (kept across restarts)
         state.registry.add(grid_map(8, 8), VehicleProfile(), DEMO_MAP_ID)
 
@@ -143,7 +145,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     if STATIC_DIR.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     install_openapi(app)
-    # Added later = further out: the API key is checked before anything but the metrics.
+    # Added later = further out: the API key is checked before anything but the metrics,
+    # the body's size before its Idempotency-Key.
+    app.add_middleware(IdempotencyMiddleware, answers=store or MemoryAnswers(),
+                       ttl_seconds=settings.idempotency_ttl_hours * 3600)
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     app.add_middleware(ApiKeyMiddleware, keys=settings.api_keys)
     app.add_middleware(MetricsMiddleware, metrics=state.metrics)  # counts the 401s too

@@ -56,6 +56,9 @@ class Settings(BaseSettings):
     state_compact_ops: int = Field(
         5000, ge=1, description="Operations recorded for a map before they are replaced "
         "by a snapshot of it (keeps the state file small).")
+    idempotency_ttl_hours: float = Field(
+        24.0, gt=0, description="How long the answer to a POST with an Idempotency-Key is "
+        "kept for its retries.")
     events_keepalive_seconds: float = Field(
         15.0, gt=0, description="A comment line on an idle event stream this often."
     )

@@ -25,14 +25,41 @@ import json
 import pickle
 import sqlite3
 import threading
+import time
 from collections.abc import Callable
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from app.core.journal import SNAPSHOT_FORMAT, FleetState
 
-__all__ = ["MapRecord", "SqliteStore", "StateUnreadable", "StorageError", "StoreFailed"]
+__all__ = [
+    "REQUEST_KEY",
+    "MapRecord",
+    "SqliteStore",
+    "StateUnreadable",
+    "StorageError",
+    "StoreFailed",
+    "StoredAnswer",
+]
+
+#: The idempotency key (scoped) and body hash of the request being served, set by the
+#: idempotency middleware: its first change records the key in the same transaction, so a
+#: retry can never commit it twice, even if the service stops before the answer is stored.
+REQUEST_KEY: ContextVar[tuple[str, str] | None] = ContextVar("request_key", default=None)
+
+
+@dataclass(frozen=True)
+class StoredAnswer:
+    """A request's answer kept under its idempotency key (`status` None: its change was
+    committed but the service stopped before the answer was stored)."""
+
+    body_hash: str
+    created: float
+    status: int | None
+    headers: dict[str, str]
+    body: bytes
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -44,6 +71,14 @@ CREATE TABLE IF NOT EXISTS ops (
 );
 CREATE INDEX IF NOT EXISTS ops_by_map ON ops (map_id, seq);
 CREATE TABLE IF NOT EXISTS maps (map_id TEXT PRIMARY KEY, added INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS idempotency (
+    key TEXT PRIMARY KEY,
+    body_hash TEXT NOT NULL,
+    created REAL NOT NULL,
+    status INTEGER,
+    headers TEXT,
+    body BLOB
+);
 CREATE TABLE IF NOT EXISTS snapshots (
     map_id TEXT PRIMARY KEY,
     seq INTEGER NOT NULL,
@@ -166,11 +201,16 @@ class SqliteStore:
         """Commit one operation (called under the map's lock, so in the map's order)."""
         text = json.dumps(args, separators=(",", ":"))
 
+        request = REQUEST_KEY.get()
+
         def write() -> None:
             self._db.execute("BEGIN IMMEDIATE")
             try:
                 cur = self._db.execute("INSERT INTO ops (map_id, op, args) VALUES (?, ?, ?)",
                                        (map_id, op, text))
+                if request is not None:
+                    self._db.execute("INSERT OR IGNORE INTO idempotency (key, body_hash, "
+                                     "created) VALUES (?, ?, ?)", (*request, time.time()))
                 if op == "map.add":  # the maps are restored in the order they came
                     self._db.execute("INSERT INTO maps VALUES (?, ?)", (map_id, cur.lastrowid))
                 self._db.execute("COMMIT")
@@ -224,6 +264,34 @@ class SqliteStore:
             self._write(write)
             self._pending.pop(map_id, None)
             self._capture.pop(map_id, None)
+
+    # -- idempotency keys -----------------------------------------------------------------
+    def answer(self, key: str) -> StoredAnswer | None:
+        with self._lock:
+            row = self._db.execute("SELECT body_hash, created, status, headers, body FROM "
+                                   "idempotency WHERE key = ?", (key,)).fetchone()
+        if row is None:
+            return None
+        return StoredAnswer(row[0], row[1], row[2], json.loads(row[3] or "{}"),
+                            bytes(row[4] or b""))
+
+    def keep_answer(self, key: str, answer: StoredAnswer, older_than: float) -> None:
+        """Store a request's answer, and forget answers created before `older_than`."""
+        with self._lock:
+            def write() -> None:
+                self._db.execute("BEGIN IMMEDIATE")
+                try:
+                    self._db.execute(
+                        "INSERT OR REPLACE INTO idempotency VALUES (?, ?, ?, ?, ?, ?)",
+                        (key, answer.body_hash, answer.created, answer.status,
+                         json.dumps(answer.headers), answer.body))
+                    self._db.execute("DELETE FROM idempotency WHERE created < ?",
+                                     (older_than,))
+                    self._db.execute("COMMIT")
+                except BaseException:
+                    self._db.execute("ROLLBACK")
+                    raise
+            self._write(write)
 
     def _write(self, write: Callable[[], object]) -> None:
         if self._failed is not None:

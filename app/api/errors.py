@@ -91,6 +91,16 @@ _TYPES = [
                 "(AGV_PLANNING_MAX_EXPANSIONS, AGV_PLANNING_MAX_SECONDS); nothing was "
                 "committed. `expanded` and `elapsed_ms` say how far it got."),
     ProblemType("not-ready", 503, "Not ready", "The service is starting or shutting down."),
+    ProblemType("idempotency-key-reused", 422, "Idempotency-Key used with another body",
+                "A POST carried an Idempotency-Key that an earlier request with a different "
+                "body used: a new request needs a new key."),
+    ProblemType("idempotency-key-in-use", 409, "Idempotency-Key still in use",
+                "A request with the same Idempotency-Key is still running: retry once it "
+                "has answered to get that answer."),
+    ProblemType("idempotent-answer-lost", 409, "Answer lost, request done",
+                "The request with this Idempotency-Key was carried out, but the service "
+                "stopped before its answer was kept: nothing was done twice; read the "
+                "resource to see the result."),
     ProblemType("state-store-failed", 503, "State could not be saved",
                 "The state file (AGV_STATE_PATH) failed to take a change: it was not "
                 "answered as done, and no later change is taken until the service is "

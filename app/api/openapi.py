@@ -65,6 +65,18 @@ def _ref(name: str) -> dict[str, Any]:
     return {"$ref": f"#/components/schemas/{name}"}
 
 
+_IDEMPOTENCY_KEY = {
+    "name": "Idempotency-Key", "in": "header", "required": False,
+    "schema": {"type": "string", "minLength": 1, "maxLength": 255},
+    "example": "0b7c3f9e-3d1a-4f4e-9a53-1c2d3e4f5a6b",
+    "description": "Makes a retry safe: the same key and body again get the first answer "
+    "(`Idempotent-Replayed: true`) and commit nothing twice, also across a restart; the "
+    "same key with another body is `422 /problems/idempotency-key-reused`, while the first "
+    "request still runs `409 /problems/idempotency-key-in-use`. Scoped by API key and path, "
+    "kept AGV_IDEMPOTENCY_TTL_HOURS (24 h).",
+}
+
+
 def _post_process(doc: dict[str, Any]) -> dict[str, Any]:
     schemas = doc.setdefault("components", {}).setdefault("schemas", {})
     doc["components"]["securitySchemes"] = {
@@ -77,7 +89,7 @@ def _post_process(doc: dict[str, Any]) -> dict[str, Any]:
         }
     }
     for path, item in doc.get("paths", {}).items():
-        for op in item.values():
+        for method, op in item.items():
             if not isinstance(op, dict) or "responses" not in op:
                 continue
             responses: dict[str, Any] = op["responses"]
@@ -88,6 +100,8 @@ def _post_process(doc: dict[str, Any]) -> dict[str, Any]:
             if "requestBody" in op:
                 responses.setdefault("413", {"description": "The body is over "
                                              "AGV_MAX_BODY_BYTES (`/problems/payload-too-large`)."})
+            if method == "post":
+                op.setdefault("parameters", []).append(_IDEMPOTENCY_KEY)
             for code, response in responses.items():
                 if code == "201":
                     response["headers"] = {"Location": {
