@@ -35,6 +35,31 @@ PAPER_GRID_EXAMPLE: dict[str, Any] = {
     "vehicle": {"speed": 1.0, "acceleration": 2.0, "deceleration": 2.0,
                 "rotation_time": 1.0, "clearance": 0.5},
 }
+LIF_EXAMPLE: dict[str, Any] = {
+    "id": "hall-lif",
+    "lif": {
+        "metaInformation": {"projectIdentification": "hall", "creator": "cad",
+                            "exportTimestamp": "2026-01-01T00:00:00Z", "lifVersion": "1.0.0"},
+        "layouts": [{
+            "layoutId": "L1", "layoutName": "ground floor", "layoutVersion": "1",
+            "nodes": [{"nodeId": "A", "nodePosition": {"x": 0.0, "y": 0.0}},
+                      {"nodeId": "B", "nodePosition": {"x": 2.0, "y": 0.0}},
+                      {"nodeId": "C", "nodePosition": {"x": 2.0, "y": 1.5}}],
+            "edges": [
+                {"edgeId": "AB", "startNodeId": "A", "endNodeId": "B",
+                 "vehicleTypeEdgeProperties": [{"vehicleTypeId": "tugger"}]},
+                {"edgeId": "BA", "startNodeId": "B", "endNodeId": "A",
+                 "vehicleTypeEdgeProperties": [{"vehicleTypeId": "tugger"}]},
+                {"edgeId": "BC", "startNodeId": "B", "endNodeId": "C",
+                 "vehicleTypeEdgeProperties": [{"vehicleTypeId": "tugger"}]}],
+            "stations": [{"stationId": "S1", "interactionNodeIds": ["C"],
+                          "stationPosition": {"x": 2.0, "y": 1.5}}],
+        }],
+    },
+    "layout_id": "L1",
+    "vehicle_type_id": "tugger",
+}
+
 GRAPH_EXAMPLE: dict[str, Any] = {
     "id": "dock",
     "nodes": [{"id": "A", "x": 0.0, "y": 0.0}, {"id": "B", "x": 2.0, "y": 0.0},
@@ -112,16 +137,25 @@ class VehicleCreate(_Input):
 
 
 class MapCreate(_Input):
-    """Exactly one of `grid`, `nodes` (+ `arcs`) or `movingai`."""
+    """Exactly one of `grid`, `nodes` (+ `arcs`), `movingai` or `lif`."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [PAPER_GRID_EXAMPLE,
-                                                              GRAPH_EXAMPLE]})
+                                                              GRAPH_EXAMPLE, LIF_EXAMPLE]})
 
     id: MapId | None = Field(None, description="Optional; the server makes one (`map-N`).")
     grid: GridCreate | None = None
     nodes: list[NodeCreate] | None = Field(None, min_length=1)
     arcs: list[ArcCreate] | None = None
     movingai: MovingAICreate | None = None
+    lif: dict[str, Any] | None = Field(
+        None, description="A VDA LIF 1.x document (Layout Interchange Format): the layout "
+        "`layout_id` (optional when it has one) for vehicle type `vehicle_type_id` becomes "
+        "a graph map: `nodes[].nodePosition`, `edges[].startNodeId/endNodeId` (an edge and "
+        "its reverse: one two-way lane; lengths from the node positions), edges and nodes "
+        "whose `vehicleType…Properties` name other types only left out, `stations[]"
+        ".interactionNodeIds` added to `stations`.")
+    layout_id: str | None = Field(None, max_length=256, description="With `lif`.")
+    vehicle_type_id: str | None = Field(None, max_length=256, description="With `lif`.")
     vehicle: VehicleCreate | None = Field(None, description="Default: the paper's profile.")
     execution: Execution = Field(
         "timetable", description="`timetable` (default): §4 windows, for fleets that drive "
@@ -140,12 +174,15 @@ class MapCreate(_Input):
 
     @model_validator(mode="after")
     def _one_layout(self) -> MapCreate:
-        given = [name for name in ("grid", "nodes", "movingai") if getattr(self, name)]
+        given = [name for name in ("grid", "nodes", "movingai", "lif")
+                 if getattr(self, name) is not None]
         if len(given) != 1:
-            raise ValueError("give exactly one of 'grid', 'nodes' (with 'arcs') or "
-                             f"'movingai'; got {', '.join(given) or 'none'}")
+            raise ValueError("give exactly one of 'grid', 'nodes' (with 'arcs'), 'movingai' "
+                             f"or 'lif'; got {', '.join(given) or 'none'}")
         if self.arcs is not None and self.nodes is None:
             raise ValueError("'arcs' goes with 'nodes'")
+        if self.lif is None and (self.layout_id or self.vehicle_type_id):
+            raise ValueError("'layout_id' and 'vehicle_type_id' go with 'lif'")
         return self
 
 

@@ -12,6 +12,8 @@ from app.api.errors import ApiProblem
 from app.api.openapi import problems
 from app.core import ArcSpec, NodeSpec, VehicleProfile, WarehouseMap, grid_map, parse_movingai
 from app.core.execution import ExecutionModel
+from app.core.graph import NodeId
+from app.core.lif import parse_lif
 from app.schemas import MapCreate, MapList, MapPublic
 
 router = APIRouter(prefix="/v1/maps", tags=["maps"])
@@ -37,26 +39,32 @@ def _too_large(count: int, max_nodes: int, what: str) -> ApiProblem:
                       limit=max_nodes, node_count=count)
 
 
-def build_map(body: MapCreate, max_nodes: int) -> WarehouseMap:
-    """The core map for a request; raises InvalidMap or map-too-large."""
+def build_map(body: MapCreate, max_nodes: int) -> tuple[WarehouseMap, list[NodeId]]:
+    """The core map for a request and the stations its layout declares; raises InvalidMap
+    or map-too-large."""
+    if body.lif is not None:
+        layout = parse_lif(body.lif, body.layout_id, body.vehicle_type_id)
+        if len(layout.nodes) > max_nodes:
+            raise _too_large(len(layout.nodes), max_nodes, "nodes")
+        return WarehouseMap.from_specs(layout.nodes, layout.arcs), list(layout.stations)
     if body.grid is not None:
         g = body.grid
         if g.rows * g.cols > max_nodes:
             raise _too_large(g.rows * g.cols, max_nodes, f"cells ({g.rows} × {g.cols})")
         return grid_map(g.rows, g.cols, g.spacing, g.blocked_nodes, g.blocked_arcs,
-                        g.one_way_arcs)
+                        g.one_way_arcs), []
     if body.nodes is not None:
         if len(body.nodes) > max_nodes:
             raise _too_large(len(body.nodes), max_nodes, "nodes")
         return WarehouseMap.from_specs(
             [NodeSpec(n.id, n.x, n.y) for n in body.nodes],
             [ArcSpec(a.from_, a.to, a.length, a.two_way) for a in body.arcs or ()],
-        )
+        ), []
     assert body.movingai is not None
     cells = _movingai_cells(body.movingai.text)
     if cells > max_nodes:
         raise _too_large(cells, max_nodes, "cells")
-    return parse_movingai(body.movingai.text, body.movingai.spacing)
+    return parse_movingai(body.movingai.text, body.movingai.spacing), []
 
 
 @router.post(
@@ -66,8 +74,9 @@ def build_map(body: MapCreate, max_nodes: int) -> WarehouseMap:
     response_description="Created: the map (`Location` names it).",
     summary="Register a map",
     description="A grid (`grid`: the paper's Fig. 1 numbering, blocked nodes, blocked and "
-    "one-way arcs), a general graph (`nodes` and `arcs`), or a MovingAI `.map` "
-    "(`movingai`), with the vehicle profile its AGVs share (default: the paper's). "
+    "one-way arcs), a general graph (`nodes` and `arcs`), a MovingAI `.map` "
+    "(`movingai`), or a VDA LIF layout (`lif`, `layout_id`, `vehicle_type_id`), with the "
+    "vehicle profile its AGVs share (default: the paper's). "
     "`201` with the map and `Location: /v1/maps/{id}`. `stations` (optional): nodes that "
     "are often goals, their exact heuristic tables built now and kept warm. A map over the "
     "size limit is `422 /problems/map-too-large`; too many maps "
@@ -79,12 +88,12 @@ def build_map(body: MapCreate, max_nodes: int) -> WarehouseMap:
                        "`detail` says what works)."),
 )
 def create_map(body: MapCreate, state: StateDep, response: Response) -> MapPublic:
-    wmap = build_map(body, state.settings.max_nodes)
+    wmap, declared = build_map(body, state.settings.max_nodes)
     vehicle = body.vehicle.model_dump() if body.vehicle else {}
     length = vehicle.pop("length", None)
     profile = VehicleProfile(**vehicle)
     execution = ExecutionModel.build(body.execution, profile, length, body.release_horizon)
-    stations = [wmap.index(wmap.resolve(n)) for n in body.stations]
+    stations = [wmap.index(wmap.resolve(n)) for n in [*body.stations, *declared]]
     fleet = state.registry.add(wmap, profile, body.id, execution, stations)
     response.headers["Location"] = f"/v1/maps/{fleet.map_id}"
     return map_public(fleet)
