@@ -10,6 +10,7 @@ import itertools
 import math
 from typing import Any
 
+from app.core import engine
 from app.core.budget import BudgetedCounter, PlanningBudget
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected
 from app.core.execution import ExecutionModel
@@ -93,13 +94,15 @@ def plan_route(
     table_h, warm = cache.get(wmap, profile, heuristic, goal)
     request = PlanRequest(wmap, profile, table, table_h, agv_id, start, goal, start_time,
                           start_heading)
-    env: Any = (SippEnvironment(request, latest) if algorithm == "sipp"
-                else PaperEnvironment(request))
     try:
-        path = astar(env, counter)
+        if algorithm == "sipp" and engine.selected() == "native":
+            steps = engine.plan_native(request, latest, counter)
+        else:
+            env: Any = (SippEnvironment(request, latest) if algorithm == "sipp"
+                        else PaperEnvironment(request))
+            steps = env.steps(astar(env, counter))
     except NoPath:
         raise NoRoute(_no_route_detail(wmap, table, agv_id, start, goal, algorithm)) from None
-    steps = env.steps(path)
     stats = PlanStats(algorithm, heuristic, table_h.used, counter.expanded, counter.generated,
                       counter.reopened, counter.elapsed_ms(), warm)
     route = Route(agv_id, steps, start_time, stats, start_heading=start_heading,

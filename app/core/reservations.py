@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from sortedcontainers import SortedKeyList
 
 from app.core.kinematics import TIME_EPS
+from app.core.native_windows import WindowArrays, native_built
 
 __all__ = ["LaneWindow", "NodeWindow", "ReservationTable", "SafeIntervals", "overlaps"]
 
@@ -159,6 +160,8 @@ class ReservationTable:
         self._safe_cache: dict[int, SafeIntervals] = {}
         self._endless: dict[str, NodeWindow] = {}  # node windows with no end, by id
         self._ids = itertools.count(1)
+        #: The same windows as flat arrays for the compiled engine (None: not built).
+        self.native = WindowArrays(clearance) if native_built() else None
 
     # -- adding and removing ---------------------------------------------------------------
     def next_id(self) -> str:
@@ -177,6 +180,8 @@ class ReservationTable:
             self._safe_cache.pop(window.node, None)
             if window.hi == INF:
                 self._endless[window.id] = window
+            if self.native is not None:
+                self.native.add_node(window)
         else:
             lanes = self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key))
             if window.order is None:
@@ -184,10 +189,14 @@ class ReservationTable:
             lanes.add(window)
             longest = self._lane_longest.get(window.lane, 0.0)
             self._lane_longest[window.lane] = max(longest, window.end - window.start)
+            if self.native is not None:
+                self.native.add_lane(window)
 
     def remove(self, window_id: str) -> NodeWindow | LaneWindow:
         window = self._by_id.pop(window_id)
         self._endless.pop(window_id, None)
+        if self.native is not None:
+            self.native.remove(window_id)
         ids = self._by_holder[window.holder]
         ids.discard(window_id)
         if not ids:

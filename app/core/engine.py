@@ -1,0 +1,179 @@
+"""Which SIPP runs, and the glue of the compiled one (native/, module app.core._engine).
+
+Two engines plan the default `sipp` algorithm, with the same result: `native`, the C++
+search of native/sipp.cpp (the default once built), and `python`, app/core/sipp.py over
+search.astar, kept as the reference the tests hold the native one to.
+`AGV_PLANNING_ENGINE=native|python` picks one at start, `use()` in code.
+
+A native request hands over arrays only: the map's and the profile's arc times (built once
+per map and profile, below), the heuristic table's typed arrays as they are, and the
+reservation table's flat copy (native_windows.WindowArrays); the search runs with the GIL
+released and returns the route's steps and its statistics.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+import weakref
+from array import array
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+
+from app.core.budget import BudgetedCounter
+from app.core.errors import PlanningBudgetExceeded
+from app.core.graph import WarehouseMap
+from app.core.kinematics import VehicleProfile
+from app.core.native_windows import _engine, native_built
+from app.core.request import PlanRequest
+from app.core.route import Step
+from app.core.search import NoPath
+
+__all__ = ["ENGINES", "native_built", "plan_native", "selected", "set_engine", "use"]
+
+ENGINES = ("native", "python")
+_TIE_BUDGET = 2000  # search.astar's default
+_NO_COUNTS = array("H")
+_NAN = math.nan
+
+
+def _from_environment() -> str:
+    name = os.environ.get("AGV_PLANNING_ENGINE", "").strip().lower()
+    if not name:
+        return "native" if native_built() else "python"
+    if name not in ENGINES:
+        raise ValueError(f"AGV_PLANNING_ENGINE must be one of {', '.join(ENGINES)}, "
+                         f"got {name!r}")
+    return name
+
+
+_selected = _from_environment()
+
+
+def selected() -> str:
+    """The engine `plan_route` runs for `sipp`: native only where it is built."""
+    return _selected if native_built() else "python"
+
+
+def set_engine(name: str) -> None:
+    global _selected
+    if name not in ENGINES:
+        raise ValueError(f"the planning engine must be one of {', '.join(ENGINES)}")
+    if name == "native" and not native_built():
+        raise ValueError("the native planning engine is not built (pip install the package)")
+    _selected = name
+
+
+@contextmanager
+def use(name: str) -> Iterator[None]:
+    """Run the block with another engine (tests and benchmarks; not thread-local)."""
+    before = _selected
+    set_engine(name)
+    try:
+        yield
+    finally:
+        set_engine(before)
+
+
+# -- the map's arrays, once per map and profile ----------------------------------------
+_maps: weakref.WeakKeyDictionary[WarehouseMap, dict[VehicleProfile, Any]] = (
+    weakref.WeakKeyDictionary()
+)
+_maps_lock = threading.Lock()
+
+
+def _csr(lists: Sequence[Sequence[int]]) -> tuple[np.ndarray, np.ndarray]:
+    offsets = np.zeros(len(lists) + 1, dtype=np.int32)
+    np.cumsum([len(x) for x in lists], out=offsets[1:])
+    flat = np.fromiter((i for x in lists for i in x), dtype=np.int32, count=int(offsets[-1]))
+    return offsets, flat
+
+
+def _map_arrays(wmap: WarehouseMap, profile: VehicleProfile) -> Any:
+    with _maps_lock:
+        found = _maps.get(wmap, {}).get(profile)
+    if found is not None:
+        return found
+    assert _engine is not None
+    arcs = wmap.arcs
+
+    def column(field: str, dtype: type) -> np.ndarray:
+        return np.fromiter((getattr(a, field) for a in arcs), dtype=dtype, count=len(arcs))
+
+    # Arc times by length: maps have few distinct lengths. NaN: impossible (None).
+    by_length: dict[float, tuple[float, float, float, float]] = {}
+    for a in arcs:
+        if a.length not in by_length:
+            by_length[a.length] = tuple(  # type: ignore[assignment]
+                _NAN if t is None else t
+                for t in (profile.arc_time(a.length, s, e)
+                          for s, e in ((True, True), (True, False), (False, True),
+                                       (False, False))))
+    times = np.array([by_length[a.length] for a in arcs], dtype=np.float64).reshape(-1, 4)
+    out_off, out_arcs = _csr(wmap.out_arcs)
+    in_off, in_arcs = _csr(wmap.in_arcs)
+    straight_off, straight = _csr(wmap.straight_next)
+    built = _engine.MapArrays(
+        column("tail", np.int32), column("head", np.int32), column("lane", np.int32),
+        column("direction", np.int32), column("heading", np.float64),
+        out_off, out_arcs, in_off, in_arcs, straight_off, straight,
+        *(np.ascontiguousarray(times[:, i]) for i in range(4)),
+        profile.rotation_time,
+    )
+    with _maps_lock:
+        _maps.setdefault(wmap, {})[profile] = built
+    return built
+
+
+def _buffer(values: Sequence[float] | Sequence[int], code: str) -> array[Any]:
+    if isinstance(values, array) and values.typecode == code:
+        return values
+    return array(code, values)
+
+
+# -- one request ------------------------------------------------------------------------
+def plan_native(request: PlanRequest, start_latest: float,
+                counter: BudgetedCounter) -> list[Step]:
+    """The route's steps, as SippEnvironment.steps gives them for astar's path. Raises
+    NoPath, or PlanningBudgetExceeded (after the counter's probe, as a long Python search
+    would have run it); the counter gets the search's statistics."""
+    assert _engine is not None
+    native = request.table.native
+    assert native is not None, "the reservation table has no native arrays"
+    h = request.heuristic
+    budget = counter.budget
+    heading = request.start_heading
+    status, steps, popped, expanded, generated, reopened = _engine.plan(
+        _map_arrays(request.map, request.profile), native.native,
+        _buffer(h.stop, "d"), _buffer(h.passing, "d"), _buffer(h.departure, "d"),
+        _buffer(h.nodes, "d"), _buffer(h.counts, "H") if h.counts else _NO_COUNTS,
+        request.start, request.goal, request.start_time,
+        _NAN if heading is None else heading,
+        start_latest, native.holder_index(request.agv_id),
+        budget.max_expansions,
+        budget.max_seconds - (time.perf_counter() - counter.started), _TIE_BUDGET,
+    )
+    counter.popped, counter.expanded = popped, expanded
+    counter.generated, counter.reopened = generated, reopened
+    if status != 0 and popped >= counter.probe_after and counter.probe is not None:
+        counter.probe()  # may end it as NoRoute: the goal is walled off for good
+    if status == 2:
+        elapsed = counter.elapsed_ms()
+        raise PlanningBudgetExceeded(
+            f"the search gave up after expanding {popped} states in {elapsed:.0f} ms "
+            f"(budget: {budget.max_expansions} states, {budget.max_seconds} s); "
+            "nothing was committed: try a later start time or another goal",
+            popped,
+            elapsed,
+        )
+    if status == 1:
+        raise NoPath
+    return [Step(node, atime, None if dtime != dtime else dtime, tnode,
+                 None if h_in != h_in else h_in, None if h_out != h_out else h_out,
+                 None if arc_in < 0 else arc_in)
+            for node, atime, dtime, tnode, h_in, h_out, arc_in in steps]
