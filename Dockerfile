@@ -1,5 +1,19 @@
 # agv-planner: the planning service, one process with one uvicorn worker.
 # The state (maps, routes, windows) is in memory: run one container, one worker.
+
+# Builder: a compiler builds the wheel, the C++ planning engine (native/) compiled inside
+# it by scikit-build-core (CMake and Ninja come from PyPI as build requirements).
+FROM python:3.11-slim AS builder
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends g++ \
+    && rm -rf /var/lib/apt/lists/*
+WORKDIR /src
+COPY pyproject.toml README.md ./
+COPY native ./native
+COPY app ./app
+RUN pip wheel --no-cache-dir --no-deps --wheel-dir /wheels .
+
+# Runtime: the slim image with the wheel installed, no compiler.
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
@@ -8,9 +22,9 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
 WORKDIR /srv/agv-planner
-COPY pyproject.toml README.md ./
-COPY app ./app
-RUN pip install . \
+COPY --from=builder /wheels ./wheels
+RUN pip install ./wheels/*.whl \
+    && rm -rf ./wheels \
     && useradd --create-home --uid 10001 --shell /usr/sbin/nologin agv
 
 USER agv

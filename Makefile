@@ -6,7 +6,8 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run test lint typecheck bench openapi clean
 
-$(STAMP): pyproject.toml
+# The compiled engine's sources too: an edit of native/ rebuilds it (pip install -e).
+$(STAMP): pyproject.toml $(wildcard native/*.cpp native/*.hpp native/CMakeLists.txt)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'

@@ -5,6 +5,7 @@ Only the public API of `app.core` is used; nothing here is imported by the servi
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -29,12 +30,25 @@ from app.core import (  # noqa: E402
     RouteRejected,
     VehicleProfile,
     WarehouseMap,
+    engine,
     grid_map,
     load_movingai,
     parse_movingai,
 )
 
 MAPS = (ROOT / ".." / "shared" / "maps").resolve()
+
+
+def engine_option(ap: argparse.ArgumentParser) -> None:
+    """--engine: which SIPP plans (default: AGV_PLANNING_ENGINE, else native when built)."""
+    ap.add_argument("--engine", choices=engine.ENGINES, default=None)
+
+
+def select_engine(name: str | None) -> str:
+    """Switch to the engine asked for (if any); the one that runs."""
+    if name:
+        engine.set_engine(name)
+    return engine.selected()
 HEURISTIC_ORDER = ("exact", "paper", "manhattan", "euclidean")
 HEADINGS = ("N", "E", "S", "W")
 

@@ -32,6 +32,7 @@ from common import (
     PROFILE_S6,
     HeuristicCache,
     commit_background,
+    engine_option,
     fmt,
     load,
     mean,
@@ -39,6 +40,7 @@ from common import (
     new_fleet,
     pct,
     profile_text,
+    select_engine,
     stations,
     write_json,
 )
@@ -197,14 +199,16 @@ def main() -> None:
     ap.add_argument("--limit", action="append", default=[], metavar="HEURISTIC=N",
                     help="plan only the first N queries/pairs with that heuristic")
     ap.add_argument("--json")
+    engine_option(ap)
     args = ap.parse_args()
+    ran = select_engine(args.engine)
     limits = {k: int(v) for k, v in (item.split("=") for item in args.limit)}
     if args.empty:
         res = empty(args.pairs, 1, limits)
     else:
         res = traffic(args.agvs, args.queries, args.seed, limits)
         print_traffic(res)
-    write_json(args.json, res)
+    write_json(args.json, {**res, "engine": ran})
 
 
 if __name__ == "__main__":

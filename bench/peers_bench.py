@@ -39,10 +39,12 @@ from common import (
     ROOT,
     PlanningBudget,
     cells_to_map,
+    engine_option,
     fmt,
     new_fleet,
     profile_text,
     read_cells,
+    select_engine,
     shelf_rows,
     write_json,
 )
@@ -210,8 +212,11 @@ def main() -> None:
     ap.add_argument("--counts", default="50,100")
     ap.add_argument("--horizon", type=int, default=300)
     ap.add_argument("--json")
+    engine_option(ap)
     args = ap.parse_args()
-    write_json(args.json, run([int(x) for x in args.counts.split(",")], args.horizon))
+    ran = select_engine(args.engine)
+    res = run([int(x) for x in args.counts.split(",")], args.horizon)
+    write_json(args.json, {**res, "engine": ran})
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from common import (
     Background,
     cells_to_map,
     commit_background,
+    engine_option,
     fmt,
     need_map,
     new_fleet,
@@ -39,6 +40,7 @@ from common import (
     profile_text,
     read_cells,
     rss_mib,
+    select_engine,
     tiled_rows,
     write_json,
 )
@@ -133,9 +135,11 @@ def main() -> None:
     ap.add_argument("--queries", type=int, default=20)
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--json")
+    engine_option(ap)
     args = ap.parse_args()
+    ran = select_engine(args.engine)
     res = run([int(x) for x in args.levels.split(",")], args.queries, args.seed)
-    write_json(args.json, res)
+    write_json(args.json, {**res, "engine": ran})
 
 
 if __name__ == "__main__":

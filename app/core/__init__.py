@@ -8,7 +8,8 @@
     planning    planner.plan_route (sipp or paper, any heuristic), validated:
                 request.PlanRequest (what one search is asked), search.astar (the generic
                 A*), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
-                (HeuristicCache, the exact tables), budget (limits and statistics hooks)
+                (HeuristicCache, the exact tables), budget (limits and statistics hooks);
+                engine: which SIPP runs, the compiled one (native/) or sipp.py
     checking    validation.route_windows and find_conflicts (the §4 rules on a route)
     routes      route.Route, route.Step, route.PlanStats
     execution   execution.ExecutionModel (timetable or confirmed windows, re-timing one
@@ -19,6 +20,7 @@
     errors      errors: the exception tree
 """
 
+from app.core import engine
 from app.core.budget import PlanningBudget
 from app.core.errors import (
     AgvBound,
@@ -76,6 +78,7 @@ __all__ = [
     "UnknownNode",
     "VehicleProfile",
     "WarehouseMap",
+    "engine",
     "grid_map",
     "load_movingai",
     "parse_movingai",

@@ -1,9 +1,8 @@
 """Types of the compiled planning engine (native/bindings.cpp); app/core/engine.py uses it."""
 
-from collections.abc import Buffer
-
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Buffer
 
 class WindowTable:
     def __init__(self, clearance: float) -> None: ...

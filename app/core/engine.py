@@ -25,11 +25,15 @@ from typing import Any
 
 import numpy as np
 
+try:
+    from app.core import _engine
+except ImportError:  # not built: the Python engine only
+    _engine = None  # type: ignore[assignment]
 from app.core.budget import BudgetedCounter
 from app.core.errors import PlanningBudgetExceeded
 from app.core.graph import WarehouseMap
 from app.core.kinematics import VehicleProfile
-from app.core.native_windows import _engine, native_built
+from app.core.native_windows import native_built
 from app.core.request import PlanRequest
 from app.core.route import Step
 from app.core.search import NoPath
@@ -122,7 +126,8 @@ def _map_arrays(wmap: WarehouseMap, profile: VehicleProfile) -> Any:
         column("tail", np.int32), column("head", np.int32), column("lane", np.int32),
         column("direction", np.int32), column("heading", np.float64),
         out_off, out_arcs, in_off, in_arcs, straight_off, straight,
-        *(np.ascontiguousarray(times[:, i]) for i in range(4)),
+        np.ascontiguousarray(times[:, 0]), np.ascontiguousarray(times[:, 1]),
+        np.ascontiguousarray(times[:, 2]), np.ascontiguousarray(times[:, 3]),
         profile.rotation_time,
     )
     with _maps_lock:

@@ -1,0 +1,189 @@
+"""The compiled planning engine (native/, app.core.engine) against the Python SIPP, its
+reference: on random instances (the property generators of test_properties: random grids,
+blocked nodes, one-way and cut arcs, corridors with sidings, idle AGVs, holds, committed
+routes; both profiles; every heuristic) both give the same arrival, both routes pass the
+independent checker, and both refuse the same requests. Also: the extension is really
+built by the install, its window arrays stay in step with the table through random
+operation sequences, and it lets other Python threads run while it searches.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+import time
+from collections import Counter
+
+import pytest
+from hypothesis import given, note, settings
+from hypothesis import strategies as st
+
+from app.core import (
+    HEURISTICS,
+    CoreError,
+    HeuristicCache,
+    NoRoute,
+    PlanningBudget,
+    PlanningBudgetExceeded,
+    Route,
+    VehicleProfile,
+    engine,
+    grid_map,
+)
+from app.core.budget import BudgetedCounter
+from app.core.heuristics import build_table
+from app.core.planner import plan_route
+from app.core.request import PlanRequest
+from app.core.reservations import NodeWindow, ReservationTable
+from app.core.search import NoPath
+from tests.core.test_properties import PLANNED, Instance, apply, build, instances, scenarios
+from tests.support.checker import check_route_kinematics
+from tests.support.core_helpers import independent_check, plain_map, plain_profile, plain_route
+from tests.support.properties import COMMON, EPS, PROFILES, MapSpec, fleet
+
+pytestmark = pytest.mark.skipif(not engine.native_built(), reason="native engine not built")
+
+#: What the comparison saw, for the report.
+STATS: Counter[str] = Counter()
+
+
+def test_the_install_built_the_extension() -> None:
+    from app.core import _engine
+
+    assert _engine.__file__ is not None and _engine.__file__.endswith(".so")
+    assert engine.native_built()
+    assert engine.ENGINES == ("native", "python")
+
+
+def _outcome(fl_plan: object) -> Route | str:
+    try:
+        route = fl_plan()  # type: ignore[operator]
+    except NoRoute:
+        return "NoRoute"
+    except PlanningBudgetExceeded:
+        return "PlanningBudgetExceeded"
+    assert isinstance(route, Route)
+    return route
+
+
+def _turns_and_stops(route: Route) -> int:
+    stops = sum(1 for s in route.steps[1:] if s.tnode)
+    turns = sum(1 for s in route.steps
+                if s.heading_in is not None and s.heading_out is not None
+                and abs(s.heading_in - s.heading_out) > 1e-9)
+    return stops + turns
+
+
+@settings(max_examples=1200, **COMMON)  # type: ignore[arg-type]
+@given(inst=instances(), heuristic=st.sampled_from(["exact"] * 5 + list(HEURISTICS[1:])))
+def test_native_and_python_engines_agree(inst: Instance, heuristic: str) -> None:
+    note(repr(inst))
+    b = build(inst)
+    fl = b.fl
+    outcome: dict[str, Route | str] = {}
+    for name in engine.ENGINES:
+        with engine.use(name):
+            outcome[name] = _outcome(lambda: fl.plan(PLANNED, b.start, b.goal, b.start_time,
+                                                     b.heading, heuristic=heuristic,
+                                                     dry_run=True))
+    native, python = outcome["native"], outcome["python"]
+    STATS["instances compared"] += 1
+    if isinstance(python, str) or isinstance(native, str):
+        assert native == python, f"native: {native}, python: {python}"
+        STATS[f"both refused ({python})"] += 1
+        return
+    assert abs(native.arrival_time - python.arrival_time) <= EPS, (
+        native.steps, python.steps)
+    STATS["same arrival"] += 1
+    STATS["same steps" if native.steps == python.steps else "other steps, same arrival"] += 1
+    if _turns_and_stops(native) == _turns_and_stops(python):
+        STATS["same count of stops and turns"] += 1
+    graph, prof = plain_map(fl.map), plain_profile(fl.profile)
+    deg = None if b.heading is None else {"E": 0.0, "N": 90.0, "W": 180.0, "S": 270.0}[
+        b.heading]
+    for route in (native, python):
+        assert check_route_kinematics(graph, prof, plain_route(fl.map, route), deg) == []
+        assert independent_check(fl, [*b.history, route]) == []
+
+
+@settings(max_examples=60, **COMMON)  # type: ignore[arg-type]
+@given(scenario=scenarios())
+def test_window_arrays_stay_in_step_with_the_table(
+    scenario: tuple[MapSpec, str, list[tuple[object, ...]]],
+) -> None:
+    spec, profile, ops = scenario
+    fl = fleet(spec.build(), PROFILES[profile])
+    for op in ops:
+        with contextlib.suppress(CoreError):
+            apply(fl, op)
+        table = fl.table
+        assert table.native is not None
+        holders = {w.holder for w in table.node_windows()} | {"nobody"}
+        for node in range(fl.map.node_count):
+            for holder in holders:
+                safe = table.safe_intervals(node, exclude=holder)
+                los, his = table.native.native.safe_intervals(
+                    node, table.native.holder_index(holder))
+                assert (los, his) == (safe.los, safe.his), (node, holder)
+        assert table.native.native.node_window_count == sum(1 for _ in table.node_windows())
+        assert table.native.native.lane_window_count == sum(1 for _ in table.lane_windows())
+
+
+def test_budget_and_refusal_are_the_python_engines() -> None:
+    wmap = grid_map(30, 30)
+    profile = VehicleProfile()
+    results = {}
+    for name in engine.ENGINES:
+        with engine.use(name):
+            table = ReservationTable(profile.clearance)
+            with pytest.raises(PlanningBudgetExceeded) as exc:
+                plan_route(wmap, profile, table, HeuristicCache(), PlanningBudget(5, 5.0),
+                           "X", 0, 899, 0.0, None, heuristic="euclidean")
+            results[name] = exc.value.args[0].split(" in ")[0]
+    assert results["native"] == results["python"]
+
+
+def test_the_search_releases_the_gil() -> None:
+    """A long native search (a goal walled off on a big grid, every state looked at) and a
+    Python thread counting meanwhile: the count goes on during the search."""
+    side = 220
+    wmap = grid_map(side, side)
+    profile = VehicleProfile()
+    table = ReservationTable(profile.clearance)
+    goal = side * side - 1
+    # Hold the goal's neighbours for good from the start: no route, after the whole grid.
+    for node in (goal - 1, goal - side):
+        table.add(NodeWindow(table.next_id(), "hold", "H", node, -math.inf, math.inf))
+    h = build_table(wmap, profile, "euclidean", goal)
+    assert h.stop
+    counted: list[int] = []
+    stop = threading.Event()
+
+    def count() -> None:
+        n = 0
+        while not stop.is_set():
+            n += 1
+            if n % 1000 == 0:
+                counted.append(n)
+                time.sleep(0)
+
+    worker = threading.Thread(target=count)
+    worker.start()
+    try:
+        time.sleep(0.05)
+        request = PlanRequest(wmap, profile, table, h, "X", 0, goal, 0.0, None)
+        before = len(counted)
+        began = time.perf_counter()
+        with pytest.raises(NoPath):
+            engine.plan_native(request, math.inf,
+                               BudgetedCounter(PlanningBudget(10**7, 60.0)))
+        seconds = time.perf_counter() - began
+        during = len(counted) - before
+    finally:
+        stop.set()
+        worker.join()
+    print(f"native search {seconds:.3f} s, {during} batches counted meanwhile")
+    assert seconds > 0.05, "the search was too short to tell"
+    # Held for the whole call, the GIL would let the counter add a batch or two at most.
+    assert during >= 10, f"little Python progress in {seconds:.3f} s of native search"
