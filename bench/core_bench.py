@@ -121,6 +121,9 @@ def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
             "n": len(ok), "errors": len(rows) - len(ok),
             "ms_p50": pct([r["ms"] for r in ok], 50), "ms_p99": pct([r["ms"] for r in ok], 99),
             "ms_mean": mean(r["ms"] for r in ok),
+            # The search alone (PlanStats.planning_ms: validation and commit not in it).
+            "planning_ms_p50": pct([r["planning_ms"] for r in ok], 50),
+            "planning_ms_p99": pct([r["planning_ms"] for r in ok], 99),
             "expanded_mean": mean(r["expanded"] for r in ok),
             "expanded_p50": pct([r["expanded"] for r in ok], 50),
             "generated_mean": mean(r["generated"] for r in ok),
@@ -162,11 +165,12 @@ def print_traffic(res: dict[str, Any]) -> None:
           f"{bg['seconds']:.1f} s ({res['windows']} windows held), "
           f"{res['queries']} dry-run queries per heuristic, {res['seconds']:.1f} s")
     print(f"{'heuristic':<14} {'n':>4} {'p50 ms':>8} {'p99 ms':>9} {'mean ms':>9} "
-          f"{'exp mean':>9} {'gen mean':>9}")
+          f"{'exp mean':>9} {'gen mean':>9} {'search p50/p99 ms':>18}")
     for h, s in res["table"].items():
+        search = f"{fmt(s['planning_ms_p50'])}/{fmt(s['planning_ms_p99'])}"
         print(f"{h:<14} {s['n']:>4} {fmt(s['ms_p50']):>8} {fmt(s['ms_p99']):>9} "
               f"{fmt(s['ms_mean']):>9} {fmt(s['expanded_mean'], 1):>9} "
-              f"{fmt(s['generated_mean'], 0):>9}")
+              f"{fmt(s['generated_mean'], 0):>9} {search:>18}")
     print(f"expansions exact/paper = {res['ratio_exact_paper']:.3f} (target ≤ "
           f"{TARGET_RATIO}: {'met' if res['ratio_ok'] else 'MISSED'}); warm p50 = "
           f"{res['warm_p50_ms']:.2f} ms (target ≤ {TARGET_WARM_P50_MS} ms: "

@@ -70,6 +70,7 @@ def run(levels: list[int], queries: int, seed: int = 11) -> dict[str, Any]:
         commit_background(fleet, level, rng, starts, parking, spacing=SPACING, stats=bg)
         horizon = SPACING * bg.committed
         cold, warm, first_warm = [], [], []
+        warm_search = []  # PlanStats.planning_ms: the search alone, no validation
         expanded = []
         errors = 0
         q = 0
@@ -93,6 +94,7 @@ def run(levels: list[int], queries: int, seed: int = 11) -> dict[str, Any]:
             q += 1
             (first_warm if r1.stats.heuristic_warm else cold).append(ms1)
             warm.append(ms2)
+            warm_search.append(r2.stats.planning_ms)
             expanded.append(r2.stats.expanded)
             assert abs(r1.arrival_time - r2.arrival_time) < 1e-6
         gc.collect()
@@ -102,6 +104,7 @@ def run(levels: list[int], queries: int, seed: int = 11) -> dict[str, Any]:
             "cold_n": len(cold), "cold_p50": pct(cold, 50), "cold_p99": pct(cold, 99),
             "first_warm_n": len(first_warm),
             "warm_p50": pct(warm, 50), "warm_p99": pct(warm, 99),
+            "warm_search_p50": pct(warm_search, 50), "warm_search_p99": pct(warm_search, 99),
             "warm_under_10ms": sum(1 for x in warm if x <= 10.0),
             "warm_under_100ms": sum(1 for x in warm if x <= 100.0),
             "warm_ms": sorted(warm), "cold_ms": sorted(cold),
@@ -125,7 +128,9 @@ def print_row(r: dict[str, Any]) -> None:
     print(f"{r['agvs']:>5} AGVs ({r['windows']} windows, committed in "
           f"{r['commit_s_total']:.0f} s): cold p50/p99 {fmt(r['cold_p50'], 1)}/"
           f"{fmt(r['cold_p99'], 1)} ms (n={r['cold_n']}), warm p50/p99 "
-          f"{fmt(r['warm_p50'], 1)}/{fmt(r['warm_p99'], 1)} ms, RSS {r['rss_mib']:.0f} MiB, "
+          f"{fmt(r['warm_p50'], 1)}/{fmt(r['warm_p99'], 1)} ms (search alone "
+          f"{fmt(r['warm_search_p50'], 1)}/{fmt(r['warm_search_p99'], 1)} ms), "
+          f"RSS {r['rss_mib']:.0f} MiB, "
           f"cache {r['cache_tables']} tables {r['cache_mib']:.0f} MiB", flush=True)
 
 
