@@ -11,6 +11,6 @@ endif()
 find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
 
-pybind11_add_module(_engine MODULE bindings.cpp sipp.cpp table.cpp)
+pybind11_add_module(_engine MODULE bindings.cpp exact.cpp sipp.cpp table.cpp)
 target_compile_options(_engine PRIVATE -Wall -Wextra)
 install(TARGETS _engine DESTINATION app/core)

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <string>
 
+#include "exact.hpp"
 #include "sipp.hpp"
 
 namespace py = pybind11;
@@ -69,6 +70,7 @@ MapArrays make_map(py::array_t<int32_t> tail, py::array_t<int32_t> head,
         m.straight_off.size() != arcs + 1) {
         throw py::value_error("adjacency offsets do not fit the map");
     }
+    build_exact_graphs(m);
     return m;
 }
 
@@ -119,6 +121,22 @@ py::tuple plan(const MapArrays& map, const WindowTable& table, const py::buffer&
                           result.expanded, result.generated, result.reopened);
 }
 
+template <class T>
+py::bytes as_bytes(const std::vector<T>& v) {
+    return py::bytes(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+py::tuple exact(const MapArrays& map, int32_t target) {
+    if (target < 0 || target >= map.node_count) throw py::value_error("target is not a node");
+    ExactTables t;
+    {
+        py::gil_scoped_release release;
+        t = exact_tables(map, target);
+    }
+    return py::make_tuple(as_bytes(t.stop), as_bytes(t.passing), as_bytes(t.departure),
+                          as_bytes(t.counts));
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_engine, m) {
@@ -146,5 +164,6 @@ PYBIND11_MODULE(_engine, m) {
         .def_readonly("arc_count", &MapArrays::arc_count);
 
     m.def("plan", &plan);
+    m.def("exact_tables", &exact);
     m.def("turn_angle", &agv::turn_angle);
 }

@@ -22,6 +22,11 @@ struct MapArrays {
     // Arc times from a stop / at speed (s, g) to a stop / at speed at the head.
     std::vector<double> t_ss, t_sg, t_gs, t_gg;
     double rotation_time = 0.0;  // s per 90°
+    // The exact heuristic's state graphs, reversed (exact.hpp), built with the arrays.
+    std::vector<int32_t> time_off, time_from;  // per state: the states with a move into it
+    std::vector<double> time_cost;
+    std::vector<int32_t> count_off, count_from;
+    std::vector<int32_t> count_cost;
 };
 
 // A heuristic table's arrays (HeuristicTable), borrowed for one search.

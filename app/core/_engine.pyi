@@ -51,4 +51,8 @@ def plan(
     """(status: 0 found, 1 no path, 2 budget spent; steps; popped, expanded, generated,
     reopened), searched with the GIL released."""
 
+def exact_tables(map: MapArrays, target: int) -> tuple[bytes, bytes, bytes, bytes]:
+    """The exact heuristic's stop, passing, departure (float64) and counts (uint16) to
+    `target`, as raw arrays; computed with the GIL released."""
+
 def turn_angle(heading_from: float, heading_to: float) -> float: ...

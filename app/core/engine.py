@@ -7,7 +7,7 @@ search.astar, kept as the reference the tests hold the native one to.
 
 A native request hands over arrays only: the map's and the profile's arc times (built once
 per map and profile, below), the heuristic table's typed arrays as they are, and the
-reservation table's flat copy (native_windows.WindowArrays); the search runs with the GIL
+reservation table's flat copy (native_arrays.WindowArrays); the search runs with the GIL
 released and returns the route's steps and its statistics.
 """
 
@@ -15,15 +15,11 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 import time
-import weakref
 from array import array
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
-
-import numpy as np
 
 try:
     from app.core import _engine
@@ -31,9 +27,7 @@ except ImportError:  # not built: the Python engine only
     _engine = None  # type: ignore[assignment]
 from app.core.budget import BudgetedCounter
 from app.core.errors import PlanningBudgetExceeded
-from app.core.graph import WarehouseMap
-from app.core.kinematics import VehicleProfile
-from app.core.native_windows import native_built
+from app.core.native_arrays import map_arrays, native_built
 from app.core.request import PlanRequest
 from app.core.route import Step
 from app.core.search import NoPath
@@ -84,57 +78,6 @@ def use(name: str) -> Iterator[None]:
         set_engine(before)
 
 
-# -- the map's arrays, once per map and profile ----------------------------------------
-_maps: weakref.WeakKeyDictionary[WarehouseMap, dict[VehicleProfile, Any]] = (
-    weakref.WeakKeyDictionary()
-)
-_maps_lock = threading.Lock()
-
-
-def _csr(lists: Sequence[Sequence[int]]) -> tuple[np.ndarray, np.ndarray]:
-    offsets = np.zeros(len(lists) + 1, dtype=np.int32)
-    np.cumsum([len(x) for x in lists], out=offsets[1:])
-    flat = np.fromiter((i for x in lists for i in x), dtype=np.int32, count=int(offsets[-1]))
-    return offsets, flat
-
-
-def _map_arrays(wmap: WarehouseMap, profile: VehicleProfile) -> Any:
-    with _maps_lock:
-        found = _maps.get(wmap, {}).get(profile)
-    if found is not None:
-        return found
-    assert _engine is not None
-    arcs = wmap.arcs
-
-    def column(field: str, dtype: type) -> np.ndarray:
-        return np.fromiter((getattr(a, field) for a in arcs), dtype=dtype, count=len(arcs))
-
-    # Arc times by length: maps have few distinct lengths. NaN: impossible (None).
-    by_length: dict[float, tuple[float, float, float, float]] = {}
-    for a in arcs:
-        if a.length not in by_length:
-            by_length[a.length] = tuple(  # type: ignore[assignment]
-                _NAN if t is None else t
-                for t in (profile.arc_time(a.length, s, e)
-                          for s, e in ((True, True), (True, False), (False, True),
-                                       (False, False))))
-    times = np.array([by_length[a.length] for a in arcs], dtype=np.float64).reshape(-1, 4)
-    out_off, out_arcs = _csr(wmap.out_arcs)
-    in_off, in_arcs = _csr(wmap.in_arcs)
-    straight_off, straight = _csr(wmap.straight_next)
-    built = _engine.MapArrays(
-        column("tail", np.int32), column("head", np.int32), column("lane", np.int32),
-        column("direction", np.int32), column("heading", np.float64),
-        out_off, out_arcs, in_off, in_arcs, straight_off, straight,
-        np.ascontiguousarray(times[:, 0]), np.ascontiguousarray(times[:, 1]),
-        np.ascontiguousarray(times[:, 2]), np.ascontiguousarray(times[:, 3]),
-        profile.rotation_time,
-    )
-    with _maps_lock:
-        _maps.setdefault(wmap, {})[profile] = built
-    return built
-
-
 def _buffer(values: Sequence[float] | Sequence[int], code: str) -> array[Any]:
     if isinstance(values, array) and values.typecode == code:
         return values
@@ -154,7 +97,7 @@ def plan_native(request: PlanRequest, start_latest: float,
     budget = counter.budget
     heading = request.start_heading
     status, steps, popped, expanded, generated, reopened = _engine.plan(
-        _map_arrays(request.map, request.profile), native.native,
+        map_arrays(request.map, request.profile), native.native,
         _buffer(h.stop, "d"), _buffer(h.passing, "d"), _buffer(h.departure, "d"),
         _buffer(h.nodes, "d"), _buffer(h.counts, "H") if h.counts else _NO_COUNTS,
         request.start, request.goal, request.start_time,

@@ -29,6 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from app.core.graph import WarehouseMap
 from app.core.kinematics import VehicleProfile, turn_angle
+from app.core.native_arrays import exact_tables, native_built
 
 __all__ = ["COUNT_UNREACHABLE", "HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
 
@@ -227,6 +228,11 @@ def build_table(
     target: int,
     exact_graph: _ExactGraph | None = None,
 ) -> HeuristicTable:
+    if name == "exact" and exact_graph is None and native_built():
+        # The same Dijkstra compiled (native/exact.cpp): no scipy graph to build.
+        stop_n, passing_n, departure_n, counts_n = exact_tables(wmap, profile, target)
+        return HeuristicTable(name, "exact", target, stop_n, passing_n, departure_n,
+                              array("d"), counts_n)
     if name == "exact":
         graph = exact_graph or _ExactGraph(wmap, profile)
         dist = graph.distances(wmap, target)
@@ -285,7 +291,7 @@ class HeuristicCache:
                 return table, True
             self.misses += 1
             graph = self._graphs.get(key[:2]) if name == "exact" else None
-        if name == "exact" and graph is None:
+        if name == "exact" and graph is None and not native_built():
             graph = _ExactGraph(wmap, profile)
             with self._lock:
                 self._graphs[(wmap.uid, profile)] = graph

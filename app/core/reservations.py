@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from sortedcontainers import SortedKeyList
 
 from app.core.kinematics import TIME_EPS
-from app.core.native_windows import WindowArrays, native_built
+from app.core.native_arrays import WindowArrays, native_built
 
 __all__ = ["LaneWindow", "NodeWindow", "ReservationTable", "SafeIntervals", "overlaps"]
 

@@ -32,7 +32,7 @@ from app.core import (
     grid_map,
 )
 from app.core.budget import BudgetedCounter
-from app.core.heuristics import build_table
+from app.core.heuristics import _ExactGraph, build_table
 from app.core.planner import plan_route
 from app.core.request import PlanRequest
 from app.core.reservations import NodeWindow, ReservationTable
@@ -40,7 +40,7 @@ from app.core.search import NoPath
 from tests.core.test_properties import PLANNED, Instance, apply, build, instances, scenarios
 from tests.support.checker import check_route_kinematics
 from tests.support.core_helpers import independent_check, plain_map, plain_profile, plain_route
-from tests.support.properties import COMMON, EPS, PROFILES, MapSpec, fleet
+from tests.support.properties import COMMON, EPS, PROFILES, MapSpec, fleet, map_specs
 
 pytestmark = pytest.mark.skipif(not engine.native_built(), reason="native engine not built")
 
@@ -187,3 +187,20 @@ def test_the_search_releases_the_gil() -> None:
     assert seconds > 0.05, "the search was too short to tell"
     # Held for the whole call, the GIL would let the counter add a batch or two at most.
     assert during >= 10, f"little Python progress in {seconds:.3f} s of native search"
+
+
+@settings(max_examples=80, **COMMON)  # type: ignore[arg-type]
+@given(spec=map_specs(), profile=st.sampled_from(sorted(PROFILES)), data=st.data())
+def test_exact_tables_match_scipys(spec: MapSpec, profile: str, data: st.DataObject) -> None:
+    """The compiled exact-heuristic Dijkstra gives scipy's tables (heuristics._ExactGraph)."""
+    wmap = spec.build()
+    prof = PROFILES[profile]
+    target = data.draw(st.integers(0, wmap.node_count - 1))
+    scipy_table = build_table(wmap, prof, "exact", target, _ExactGraph(wmap, prof))
+    native_table = build_table(wmap, prof, "exact", target)
+    for field in ("stop", "passing", "departure"):
+        ours, theirs = getattr(native_table, field), getattr(scipy_table, field)
+        assert len(ours) == len(theirs)
+        for a, b in zip(ours, theirs, strict=True):
+            assert (a == b == math.inf) or abs(a - b) <= 1e-9, (field, a, b)
+    assert list(native_table.counts) == list(scipy_table.counts)
