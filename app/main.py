@@ -27,7 +27,14 @@ from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
 from app.api.openapi import TAGS, install_openapi
 from app.api.routes import agvs, clock, events, health, maps, reservations, routes, web
 from app.api.routes.web import STATIC_DIR
-from app.core import HeuristicCache, MapRegistry, PlanningBudget, VehicleProfile, grid_map
+from app.core import (
+    HeuristicCache,
+    MapRegistry,
+    PlanningBudget,
+    VehicleProfile,
+    engine,
+    grid_map,
+)
 from app.settings import Settings
 from app.version import VERSION
 
@@ -83,6 +90,8 @@ def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
+    if settings.planning_engine is not None:
+        engine.set_engine(settings.planning_engine)
     state = AppState(settings=settings, registry=_registry(settings))
     if settings.demo_map:
         state.registry.add(grid_map(8, 8), VehicleProfile(), DEMO_MAP_ID)

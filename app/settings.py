@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -42,6 +42,10 @@ class Settings(BaseSettings):
     )
     planning_max_seconds: float = Field(
         5.0, gt=0, description="Seconds one search may run (503 /planning-budget-exceeded)."
+    )
+    planning_engine: Literal["native", "python"] | None = Field(
+        None, description="Which SIPP plans: `native` (the compiled engine, the default when "
+        "built) or `python` (app/core/sipp.py, the reference)."
     )
     heuristic_cache_mb: int = Field(
         256, ge=1, description="Memory for cached exact-heuristic tables (LRU), MiB."

@@ -1,8 +1,6 @@
 #include "exact.hpp"
 
 #include <cmath>
-#include <functional>
-#include <queue>
 #include <utility>
 
 namespace agv {
@@ -33,26 +31,93 @@ void reverse_csr(int32_t size, const std::vector<Edge>& edges, const std::vector
     }
 }
 
+// An indexed 4-ary min-heap of states by distance, with decrease-key: each state is in it
+// at most once (a lazy heap of pairs holds every improvement and was most of the time).
+class StateHeap {
+public:
+    explicit StateHeap(size_t size) : pos_(size, -1) {}
+    bool empty() const { return items_.empty(); }
+
+    void push_or_decrease(int32_t v, double d) {
+        int32_t& at = pos_[static_cast<size_t>(v)];
+        if (at < 0) {
+            at = static_cast<int32_t>(items_.size());
+            items_.push_back({d, v});
+        } else {
+            items_[static_cast<size_t>(at)].first = d;
+        }
+        up(static_cast<size_t>(at));
+    }
+
+    std::pair<double, int32_t> pop() {
+        const auto top = items_.front();
+        pos_[static_cast<size_t>(top.second)] = -2;  // settled
+        items_.front() = items_.back();
+        items_.pop_back();
+        if (!items_.empty()) {
+            pos_[static_cast<size_t>(items_.front().second)] = 0;
+            down(0);
+        }
+        return top;
+    }
+
+    bool settled(int32_t v) const { return pos_[static_cast<size_t>(v)] == -2; }
+
+private:
+    std::vector<std::pair<double, int32_t>> items_;
+    std::vector<int32_t> pos_;  // index in items_, -1 never pushed, -2 popped
+
+    void place(size_t i, std::pair<double, int32_t> item) {
+        items_[i] = item;
+        pos_[static_cast<size_t>(item.second)] = static_cast<int32_t>(i);
+    }
+    void up(size_t i) {
+        const auto item = items_[i];
+        while (i > 0) {
+            const size_t parent = (i - 1) / 4;
+            if (!(item.first < items_[parent].first)) break;
+            place(i, items_[parent]);
+            i = parent;
+        }
+        place(i, item);
+    }
+    void down(size_t i) {
+        const auto item = items_[i];
+        const size_t n = items_.size();
+        for (;;) {
+            const size_t first = 4 * i + 1;
+            if (first >= n) break;
+            size_t best = first;
+            const size_t last = std::min(first + 4, n);
+            for (size_t c = first + 1; c < last; ++c) {
+                if (items_[c].first < items_[best].first) best = c;
+            }
+            if (!(items_[best].first < item.first)) break;
+            place(i, items_[best]);
+            i = best;
+        }
+        place(i, item);
+    }
+};
+
 template <class W>
 std::vector<double> dijkstra(const std::vector<int32_t>& off, const std::vector<int32_t>& from,
                              const std::vector<W>& cost, const std::vector<int32_t>& sources) {
-    std::vector<double> dist(off.size() - 1, INF);
-    using Item = std::pair<double, int32_t>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> heap;
+    const size_t size = off.size() - 1;
+    std::vector<double> dist(size, INF);
+    StateHeap heap(size);
     for (int32_t s : sources) {
         dist[static_cast<size_t>(s)] = 0.0;
-        heap.push({0.0, s});
+        heap.push_or_decrease(s, 0.0);
     }
     while (!heap.empty()) {
-        const auto [d, u] = heap.top();
-        heap.pop();
-        if (d > dist[static_cast<size_t>(u)]) continue;
+        const auto [d, u] = heap.pop();
         for (int32_t p = off[static_cast<size_t>(u)]; p < off[static_cast<size_t>(u) + 1]; ++p) {
+            const auto v = from[static_cast<size_t>(p)];
             const double nd = d + static_cast<double>(cost[static_cast<size_t>(p)]);
-            const auto v = static_cast<size_t>(from[static_cast<size_t>(p)]);
-            if (nd < dist[v]) {
-                dist[v] = nd;
-                heap.push({nd, static_cast<int32_t>(v)});
+            if (nd < dist[static_cast<size_t>(v)] && !heap.settled(v)) {
+                dist[static_cast<size_t>(v)] = nd;
+                heap.push_or_decrease(v, nd);
             }
         }
     }
@@ -71,6 +136,7 @@ bool straight_on(const MapArrays& m, int32_t b, int32_t c) {
 
 void build_exact_graphs(MapArrays& m) {
     const int32_t n = m.arc_count;
+    m.stop_turns.clear();
     std::vector<Edge> edges, count_edges;
     std::vector<double> costs;
     std::vector<int32_t> count_costs;
@@ -97,6 +163,7 @@ void build_exact_graphs(MapArrays& m) {
             const int32_t c = m.out_arcs[static_cast<size_t>(p)];
             const double angle = turn_angle(m.heading[i], m.heading[static_cast<size_t>(c)]);
             edge(2 * n + b, c, m.rotation_time * angle / 90.0);  // Z_b → P_c
+            m.stop_turns.push_back(angle > 0 ? 1 : 0);
             if (!straight_on(m, b, c)) {  // straight on, running beats stopping
                 count_edges.push_back({b, c});
                 count_costs.push_back(1 + (angle > 0 ? 1 : 0));
@@ -134,13 +201,13 @@ ExactTables exact_tables(const MapArrays& m, int32_t target) {
     // Fewest stops and turns: R_b per run, then Z_b the best stop-and-leave move.
     const std::vector<double> runs = dijkstra(m.count_off, m.count_from, m.count_cost, into);
     std::vector<double> stopped(arcs, INF);
+    size_t move = 0;  // index of (b, c) in stop_turns: arcs in order, then out_arcs(head b)
     for (size_t b = 0; b < arcs; ++b) {
         const int32_t head = m.head[b];
         for (int32_t p = m.out_off[static_cast<size_t>(head)];
-             p < m.out_off[static_cast<size_t>(head) + 1]; ++p) {
+             p < m.out_off[static_cast<size_t>(head) + 1]; ++p, ++move) {
             const auto c = static_cast<size_t>(m.out_arcs[static_cast<size_t>(p)]);
-            const double angle = turn_angle(m.heading[b], m.heading[c]);
-            const double v = 1.0 + (angle > 0 ? 1.0 : 0.0) + runs[c];
+            const double v = 1.0 + m.stop_turns[move] + runs[c];
             if (v < stopped[b]) stopped[b] = v;
         }
         if (head == target) stopped[b] = 0.0;

@@ -27,6 +27,7 @@ struct MapArrays {
     std::vector<double> time_cost;
     std::vector<int32_t> count_off, count_from;
     std::vector<int32_t> count_cost;
+    std::vector<uint8_t> stop_turns;  // per stop-and-leave move (b, c): 1 if it turns
 };
 
 // A heuristic table's arrays (HeuristicTable), borrowed for one search.
