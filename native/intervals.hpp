@@ -47,7 +47,8 @@ inline Spans intersect(const Spans& a, const Spans& b) {
 }
 
 // a minus the union of open intervals (endpoints stay allowed: touching is fine).
-inline Spans subtract_open(const Spans& a, Spans forbidden) {
+// `forbidden` is sorted in place.
+inline Spans subtract_open(const Spans& a, Spans& forbidden) {
     if (forbidden.empty()) return a;
     std::sort(forbidden.begin(), forbidden.end());
     Spans out;

@@ -150,8 +150,8 @@ private:
     double bound(const Run& run, double g) const;
     void advance(int32_t id);
     void stops(int32_t id, int32_t node);
-    Spans uncovered(int32_t arc, bool stopped, double enter, const Spans& allowed,
-                    int32_t count);
+    Spans uncovered(int32_t arc, bool stopped, double enter, Spans allowed, int32_t count);
+    Spans scratch_, presence_, forbidden_;  // reused buffers of uncovered and clear
     Spans clear(const Run& run, int32_t node, double at, double enter, double leave);
 
     std::vector<StepOut> path_to(int32_t id) const;
@@ -350,28 +350,26 @@ void Search::stops(int32_t id, int32_t node) {
     }
 }
 
-Spans Search::uncovered(int32_t arc, bool stopped, double enter, const Spans& allowed,
+Spans Search::uncovered(int32_t arc, bool stopped, double enter, Spans allowed,
                         int32_t count) {
     // The departures in `allowed` whose time of entering `arc` (at offset `enter`) no run
     // with at most `count` stops and turns has entered it at yet; recorded.
-    Spans times = allowed;
-    if (enter != 0.0) {
-        for (Span& s : times) s = {s.lo + enter, s.hi + enter};
-    }
     const int64_t key = 2 * static_cast<int64_t>(arc) + (stopped ? 1 : 0);
-    auto found = entered_.find(key);
-    if (found == entered_.end()) {
-        entered_[key].emplace_back(count, std::move(times));
+    auto [found, first] = entered_.try_emplace(key);
+    auto& levels = found->second;
+    Spans times;
+    times.reserve(allowed.size());
+    for (const Span& s : allowed) times.push_back({s.lo + enter, s.hi + enter});
+    if (first) {
+        levels.emplace_back(count, std::move(times));
         return allowed;
     }
-    auto& levels = found->second;
     bool cut = false;
-    Spans left;
     for (auto& [c, covered] : levels) {
         if (c > count) continue;
-        if (subtract_covered(times, covered, TIME_EPS, left)) {
+        if (subtract_covered(times, covered, TIME_EPS, scratch_)) {
             cut = true;
-            times.swap(left);
+            times.swap(scratch_);
         }
         if (times.empty()) return times;
     }
@@ -397,9 +395,8 @@ Spans Search::clear(const Run& run, int32_t node, double at, double enter, doubl
     if (safe_at.los.empty()) return {};
     Spans allowed;
     if (!safe_at.free()) {
-        Spans presence;
-        shifted(safe_at.los, safe_at.his, at, lo, hi, presence);
-        allowed = intersect(run.allowed, presence);
+        shifted(safe_at.los, safe_at.his, at, lo, hi, presence_);
+        allowed = intersect(run.allowed, presence_);
         if (allowed.empty()) return allowed;
     } else {
         allowed = run.allowed;
@@ -407,14 +404,14 @@ Spans Search::clear(const Run& run, int32_t node, double at, double enter, doubl
     const auto a = static_cast<size_t>(run.arc);
     const int32_t lane = map_.lane[a];
     if (table_.has_lane_windows(lane)) {
-        Spans forbidden;
+        forbidden_.clear();
         const int32_t direction = map_.direction[a];
         table_.lane_windows_from(lane, lo + enter, req_.agv, hi + leave,
                                  [&](const LaneWindow& w) {
             auto span = lane_forbidden(w.start, w.end, w.direction == direction, enter, leave);
-            if (span) forbidden.push_back(*span);
+            if (span) forbidden_.push_back(*span);
         });
-        allowed = subtract_open(allowed, std::move(forbidden));
+        if (!forbidden_.empty()) allowed = subtract_open(allowed, forbidden_);
     }
     return allowed;
 }
