@@ -29,7 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from app.core.graph import WarehouseMap
 from app.core.kinematics import VehicleProfile, turn_angle
-from app.core.native_arrays import exact_tables, native_built
+from app.core.native_arrays import exact_tables
 
 __all__ = ["COUNT_UNREACHABLE", "HEURISTICS", "HeuristicCache", "HeuristicTable", "build_table"]
 
@@ -221,6 +221,13 @@ def _counts(values: np.ndarray) -> array[int]:
     return array("H", clipped.astype(np.uint16).tobytes())
 
 
+def _native() -> bool:
+    """Whether the native engine plans (then it builds the exact tables too)."""
+    from app.core import engine  # here: engine imports request, which imports this module
+
+    return engine.selected() == "native"
+
+
 def build_table(
     wmap: WarehouseMap,
     profile: VehicleProfile,
@@ -228,7 +235,7 @@ def build_table(
     target: int,
     exact_graph: _ExactGraph | None = None,
 ) -> HeuristicTable:
-    if name == "exact" and exact_graph is None and native_built():
+    if name == "exact" and exact_graph is None and _native():
         # The same Dijkstra compiled (native/exact.cpp): no scipy graph to build.
         stop_n, passing_n, departure_n, counts_n = exact_tables(wmap, profile, target)
         return HeuristicTable(name, "exact", target, stop_n, passing_n, departure_n,
@@ -291,7 +298,7 @@ class HeuristicCache:
                 return table, True
             self.misses += 1
             graph = self._graphs.get(key[:2]) if name == "exact" else None
-        if name == "exact" and graph is None and not native_built():
+        if name == "exact" and graph is None and not _native():
             graph = _ExactGraph(wmap, profile)
             with self._lock:
                 self._graphs[(wmap.uid, profile)] = graph
