@@ -9,6 +9,11 @@ A native request hands over arrays only: the map's and the profile's arc times (
 per map and profile, below), the heuristic table's typed arrays as they are, and the
 reservation table's flat copy (native_arrays.WindowArrays); the search runs with the GIL
 released and returns the route's steps and its statistics.
+
+The engine reads the reservation table's arrays in place while it searches: the caller
+must keep the table from changing meanwhile (today the fleet's lock does, as it does for
+the Python engine). Planning without that lock will need a snapshot or a version check of
+the window arrays, not just of the Python table.
 """
 
 from __future__ import annotations
