@@ -34,10 +34,10 @@ inline void shifted(const std::vector<double>& los, const std::vector<double>& h
     }
 }
 
-inline Spans intersect(const Spans& a, const Spans& b) {
+inline Spans intersect(const Span* a, size_t na, const Spans& b) {
     Spans out;
     size_t i = 0, j = 0;
-    while (i < a.size() && j < b.size()) {
+    while (i < na && j < b.size()) {
         double lo = a[i].lo > b[j].lo ? a[i].lo : b[j].lo;
         double hi = a[i].hi < b[j].hi ? a[i].hi : b[j].hi;
         if (hi >= lo - SLACK) out.push_back({lo, hi > lo ? hi : lo});
@@ -45,6 +45,8 @@ inline Spans intersect(const Spans& a, const Spans& b) {
     }
     return out;
 }
+
+inline Spans intersect(const Spans& a, const Spans& b) { return intersect(a.data(), a.size(), b); }
 
 // a minus the union of open intervals (endpoints stay allowed: touching is fine).
 // `forbidden` is sorted in place.

@@ -44,8 +44,12 @@ struct Run {
     double enter;     // offset (from departure) of entering this arc
     double stop_off;  // offset of stopping at its head, NaN if impossible
     double pass_off;  // offset of passing its head at speed, NaN if impossible
-    Spans allowed;    // departures that clear every node and lane before this arc
-    int32_t count;    // stops and turns once this run has stopped
+    // Departures that clear every node and lane before this arc: built in `allowed`, kept
+    // in the search's pool (allowed_at, allowed_n) once the run is in the open list.
+    Spans allowed;
+    int32_t count;  // stops and turns once this run has stopped
+    uint32_t allowed_at = 0;
+    uint32_t allowed_n = 0;
 };
 
 // An open-list entry: key >= 0 is a state, ~key a run. Ordered as search.astar's tuple
@@ -81,7 +85,17 @@ public:
     Search(const MapArrays& map, const WindowTable& table, const HeuristicView& h,
            const SearchRequest& req)
         : map_(map), table_(table), h_(h), req_(req), n_(map.arc_count),
-          began_(std::chrono::steady_clock::now()) {}
+          began_(std::chrono::steady_clock::now()) {
+        std::vector<Entry> entries;
+        entries.reserve(4096);
+        heap_ = decltype(heap_)(Later(), std::move(entries));
+        states_.reserve(1024);
+        runs_.reserve(4096);
+        pool_.reserve(8192);
+        state_index_.reserve(1024);
+        entered_.reserve(2048);
+        safe_.reserve(512);
+    }
 
     SearchResult run();
 
@@ -96,6 +110,7 @@ private:
     std::vector<State> states_;
     std::unordered_map<uint64_t, int32_t> state_index_;
     std::vector<Run> runs_;
+    std::vector<Span> pool_;  // every open run's departures, one after another
     std::priority_queue<Entry, std::vector<Entry>, Later> heap_;
     int64_t tie_ = 0;
     std::unordered_map<int32_t, SafeIntervals> safe_;
@@ -256,6 +271,10 @@ void Search::push_state(int32_t node, int32_t arc_in, int32_t j, double g, int32
 void Search::push_run(Run&& run, double g, int32_t count, double h) {
     const int32_t id = static_cast<int32_t>(runs_.size());
     const double least = count + count_to_go_run(run);
+    run.allowed_at = static_cast<uint32_t>(pool_.size());
+    run.allowed_n = static_cast<uint32_t>(run.allowed.size());
+    pool_.insert(pool_.end(), run.allowed.begin(), run.allowed.end());
+    Spans().swap(run.allowed);  // its buffer back to the allocator now, not at the end
     runs_.push_back(std::move(run));
     heap_.push(Entry{round6(g + h), least, -g, tie_++, ~id, 0, g, count});
     ++result_.generated;
@@ -390,16 +409,18 @@ Spans Search::uncovered(int32_t arc, bool stopped, double enter, Spans allowed,
 Spans Search::clear(const Run& run, int32_t node, double at, double enter, double leave) {
     // The run's departures that also clear `node` at offset `at` and its arc over
     // [enter, leave] (offsets from the departure).
-    const double lo = run.allowed.front().lo, hi = run.allowed.back().hi;
+    const Span* own = pool_.data() + run.allowed_at;
+    const size_t own_n = run.allowed_n;
+    const double lo = own[0].lo, hi = own[own_n - 1].hi;
     const SafeIntervals& safe_at = safe(node);
     if (safe_at.los.empty()) return {};
     Spans allowed;
     if (!safe_at.free()) {
         shifted(safe_at.los, safe_at.his, at, lo, hi, presence_);
-        allowed = intersect(run.allowed, presence_);
+        allowed = intersect(own, own_n, presence_);
         if (allowed.empty()) return allowed;
     } else {
-        allowed = run.allowed;
+        allowed.assign(own, own + own_n);
     }
     const auto a = static_cast<size_t>(run.arc);
     const int32_t lane = map_.lane[a];
