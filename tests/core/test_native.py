@@ -97,8 +97,8 @@ def test_native_and_python_engines_agree(inst: Instance, heuristic: str) -> None
         native.steps, python.steps)
     STATS["same arrival"] += 1
     STATS["same steps" if native.steps == python.steps else "other steps, same arrival"] += 1
-    if _turns_and_stops(native) == _turns_and_stops(python):
-        STATS["same count of stops and turns"] += 1
+    # The second cost: among equally early routes both pick one as calm.
+    assert _turns_and_stops(native) == _turns_and_stops(python), (native.steps, python.steps)
     graph, prof = plain_map(fl.map), plain_profile(fl.profile)
     deg = None if b.heading is None else {"E": 0.0, "N": 90.0, "W": 180.0, "S": 270.0}[
         b.heading]
