@@ -39,7 +39,14 @@ from app.api.routes import (
     web,
 )
 from app.api.routes.web import STATIC_DIR
-from app.core import HeuristicCache, MapRegistry, PlanningBudget, VehicleProfile, grid_map
+from app.core import (
+    HeuristicCache,
+    MapRegistry,
+    PlanningBudget,
+    VehicleProfile,
+    engine,
+    grid_map,
+)
 from app.core.journal import NO_JOURNAL, ReplayFailed
 from app.settings import Settings
 from app.storage import SqliteStore, StateUnreadable
@@ -111,6 +118,8 @@ def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
+    if settings.planning_engine is not None:
+        engine.set_engine(settings.planning_engine)
     registry, store = _registry(settings)
     state = AppState(settings=settings, registry=registry)
     if settings.demo_map and DEMO_MAP_ID not in state.registry:  # (kept across restarts)

@@ -11,7 +11,8 @@
                 validated windows), environment.PlanRequest (what one request asks),
                 search.astar (the generic A*, hooks), search_stats (its statistics and
                 budget), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
-                (HeuristicCache; ExactTable, CoordinateTable)
+                (HeuristicCache; ExactTable, CoordinateTable); engine: which SIPP
+                runs, the compiled one (native/, native_arrays) or sipp.py
     checking    validation.find_conflicts (a route's windows against the table, in words)
     routes      route.Route, route.Step, route.PlanStats
     execution   execution.ExecutionModel (the windows a route holds, timetable or
@@ -23,6 +24,7 @@
     errors      errors: the exception tree, format_span for messages
 """
 
+from app.core import engine
 from app.core.errors import (
     AgvBound,
     Conflict,
@@ -80,6 +82,7 @@ __all__ = [
     "UnknownNode",
     "VehicleProfile",
     "WarehouseMap",
+    "engine",
     "grid_map",
     "load_movingai",
     "parse_movingai",

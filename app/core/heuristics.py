@@ -30,6 +30,7 @@ from scipy.sparse.csgraph import dijkstra
 from app.core.errors import InvalidMap
 from app.core.graph import WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
+from app.core.native_arrays import exact_tables
 
 __all__ = [
     "COUNT_UNREACHABLE", "HEURISTICS", "CoordinateTable", "ExactTable", "HeuristicCache",
@@ -50,6 +51,14 @@ class StopTurnCounts:
     turned_onto: Sequence[int]  # stopped at tail(b), turned onto b
     running: Sequence[int]  # at speed at tail(b), along b
     arrived: Sequence[int]  # stopped at head(b), having arrived on b
+    #: The three one after another, which the views above share (the compiled engine
+    #: reads them as one array).
+    flat: array[int]
+
+    @classmethod
+    def of(cls, flat: array[int], arcs: int) -> StopTurnCounts:
+        view = memoryview(flat)
+        return cls(view[:arcs], view[arcs : 2 * arcs], view[2 * arcs :], flat)
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,9 +107,7 @@ class ExactTable(HeuristicTable):
 
     @property
     def nbytes(self) -> int:
-        c = self.stop_turns
-        return _nbytes(self.stop, self.passing, self.departure, c.turned_onto, c.running,
-                       c.arrived)
+        return _nbytes(self.stop, self.passing, self.departure, self.stop_turns.flat)
 
     def node_values(self, wmap: WarehouseMap) -> Sequence[float]:
         """The least of the stop values over the arcs into each node."""
@@ -279,6 +286,13 @@ def _counts(values: np.ndarray) -> array[int]:
     return array("H", clipped.astype(np.uint16).tobytes())
 
 
+def _native() -> bool:
+    """Whether the native engine plans (then it builds the exact tables too)."""
+    from app.core import engine  # here: engine imports environment, which imports this
+
+    return engine.selected() == "native"
+
+
 def build_table(
     wmap: WarehouseMap,
     profile: VehicleProfile,
@@ -286,6 +300,11 @@ def build_table(
     target: int,
     exact_graph: _ExactGraph | None = None,
 ) -> HeuristicTable:
+    if name == "exact" and exact_graph is None and _native():
+        # The same Dijkstra compiled (native/exact.cpp): no scipy graph to build.
+        stop_n, passing_n, departure_n, counts_n = exact_tables(wmap, profile, target)
+        return ExactTable(name, "exact", target, stop_n, passing_n, departure_n,
+                          StopTurnCounts.of(counts_n, wmap.arc_count))
     if name == "exact":
         graph = exact_graph or _ExactGraph(wmap, profile)
         dist = graph.distances(wmap, target)
@@ -297,8 +316,7 @@ def build_table(
         # Running through head(a) straight on: continue on some c, i.e. moving at tail(c).
         passing = np.full(n, np.inf)
         np.minimum.at(passing, graph.straight_from, moving[graph.straight_to])
-        n3 = graph.counts(wmap, target)
-        counts = StopTurnCounts(_counts(n3[:n]), _counts(n3[n : 2 * n]), _counts(n3[2 * n :]))
+        counts = StopTurnCounts.of(_counts(graph.counts(wmap, target)), n)
         return ExactTable(name, "exact", target, _floats(stop), _floats(passing),
                           _floats(departure), counts)
     if name not in HEURISTICS:
@@ -341,7 +359,7 @@ class HeuristicCache:
         targets = sorted(set(targets))
         if not targets:
             return
-        graph = _ExactGraph(wmap, profile)
+        graph = None if _native() else _ExactGraph(wmap, profile)
         built: list[tuple[tuple[int, VehicleProfile, str, int], HeuristicTable]] = []
         size = 0
         for i, target in enumerate(targets):
@@ -356,7 +374,8 @@ class HeuristicCache:
                     "stations", remedy="raise-heuristic-cache")
             built.append(((wmap.uid, profile, "exact", target), table))
         with self._lock:
-            self._graphs.setdefault((wmap.uid, profile), graph)
+            if graph is not None:
+                self._graphs.setdefault((wmap.uid, profile), graph)
             for key, table in built:
                 if key not in self._pinned:
                     self._pinned[key] = table
@@ -383,7 +402,7 @@ class HeuristicCache:
                 return table, True
             self.misses += 1
             graph = self._graphs.get(key[:2]) if name == "exact" else None
-        if name == "exact" and graph is None:
+        if name == "exact" and graph is None and not _native():
             graph = _ExactGraph(wmap, profile)
             with self._lock:
                 self._graphs[(wmap.uid, profile)] = graph

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from app.core import engine
 from app.core.conflicts import TIME_EPS
 from app.core.environment import PlanRequest
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected
@@ -87,7 +88,9 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
     counter = SearchStats(budget, probe)
     table_h, warm = cache.get(wmap, request.profile, request.heuristic, goal)
     try:
-        if request.algorithm == "sipp":
+        if request.algorithm == "sipp" and engine.selected() == "native":
+            steps = engine.plan_native(request, table_h, latest, counter)
+        elif request.algorithm == "sipp":
             sipp = SippEnvironment(request, table_h, latest)
             steps = sipp.steps(astar(sipp, counter))
         else:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from sortedcontainers import SortedKeyList
 
 from app.core.conflicts import FREE, TIME_EPS, SafeIntervals, free_intervals, overlaps
+from app.core.native_arrays import WindowArrays, native_built
 
 __all__ = ["LaneWindow", "NodeWindow", "ReservationTable"]
 
@@ -123,6 +124,8 @@ class ReservationTable:
         self._safe_cache: dict[int, SafeIntervals] = {}
         self._endless: dict[str, NodeWindow] = {}  # node windows with no end, by id
         self._next_id = 1
+        #: The same windows as flat arrays for the compiled engine (None: not built).
+        self.native = WindowArrays(clearance) if native_built() else None
 
     # -- adding and removing ---------------------------------------------------------------
     def next_id(self) -> str:
@@ -156,6 +159,8 @@ class ReservationTable:
             self._safe_cache.pop(window.node, None)
             if window.hi == INF:
                 self._endless[window.id] = window
+            if self.native is not None:
+                self.native.add_node(window)
         else:
             lanes = self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key))
             if window.order is None:
@@ -163,10 +168,14 @@ class ReservationTable:
             lanes.add(window)
             longest = self._lane_longest.get(window.lane, 0.0)
             self._lane_longest[window.lane] = max(longest, window.end - window.start)
+            if self.native is not None:
+                self.native.add_lane(window)
 
     def remove(self, window_id: str) -> NodeWindow | LaneWindow:
         window = self._by_id.pop(window_id)
         self._endless.pop(window_id, None)
+        if self.native is not None:
+            self.native.remove(window_id)
         ids = self._by_holder[window.holder]
         ids.discard(window_id)
         if not ids:
