@@ -1,5 +1,6 @@
 # agv-planner: the planning service, one process with one uvicorn worker.
-# The state (maps, routes, windows) is in memory: run one container, one worker.
+# The state (maps, routes, windows) is in memory and in /var/lib/agv-planner/state.sqlite
+# (a volume: mount it to keep the state across containers); run one container, one worker.
 
 # Builder: a compiler builds the wheel, the C++ planning engine (native/) compiled inside
 # it by scikit-build-core (CMake and Ninja come from PyPI as build requirements).
@@ -25,11 +26,15 @@ WORKDIR /srv/agv-planner
 COPY --from=builder /wheels ./wheels
 RUN pip install ./wheels/*.whl \
     && rm -rf ./wheels \
-    && useradd --create-home --uid 10001 --shell /usr/sbin/nologin agv
+    && useradd --create-home --uid 10001 --shell /usr/sbin/nologin agv \
+    && mkdir -p /var/lib/agv-planner \
+    && chown agv /var/lib/agv-planner
 
 USER agv
 ENV AGV_HOST=0.0.0.0 \
-    AGV_PORT=8000
+    AGV_PORT=8000 \
+    AGV_STATE_PATH=/var/lib/agv-planner/state.sqlite
+VOLUME /var/lib/agv-planner
 EXPOSE 8000
 
 # The slim image has no curl: ask /healthz with Python.
