@@ -46,6 +46,7 @@ def openapi_text(app: FastAPI | None = None) -> str:
 
 
 def _serve(args: argparse.Namespace) -> int:
+    from app.api.logs import configure as configure_logs
     from app.main import create_app
     from app.storage import StateUnreadable
 
@@ -59,14 +60,16 @@ def _serve(args: argparse.Namespace) -> int:
     if args.log_level is not None:
         overrides["log_level"] = args.log_level
     settings = Settings(**overrides)
+    configure_logs(settings.log_level)
     try:
         app = create_app(settings)
     except StateUnreadable as exc:
         print(f"agv-planner: {exc}", file=sys.stderr)
         return 2
+    # JSON lines (app/api/logs.py); uvicorn's own access log is replaced by agv.access.
     config = uvicorn.Config(app, host=settings.host, port=settings.port,
-                            log_level=settings.log_level, workers=1,
-                            timeout_graceful_shutdown=10)
+                            log_level=settings.log_level, workers=1, log_config=None,
+                            access_log=False, timeout_graceful_shutdown=10)
     server = Server(config, app)
     server.run()
     return 0

@@ -24,6 +24,7 @@ from fastapi.staticfiles import StaticFiles
 from app.api.deps import AppState
 from app.api.errors import install_error_handlers
 from app.api.idempotency import IdempotencyMiddleware, MemoryAnswers
+from app.api.logs import AuditJournal
 from app.api.metrics import MetricsMiddleware
 from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
 from app.api.openapi import TAGS, install_openapi
@@ -87,7 +88,7 @@ def _registry(settings: Settings) -> tuple[MapRegistry, SqliteStore | None]:
         budget=PlanningBudget(settings.planning_max_expansions,
                               settings.planning_max_seconds),
         cache=HeuristicCache(max_bytes=settings.heuristic_cache_mb * 2**20),
-        store=store or NO_JOURNAL,
+        store=AuditJournal(store or NO_JOURNAL),
     )
     if store is not None:
         try:

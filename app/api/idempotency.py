@@ -21,6 +21,7 @@ from typing import Protocol
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.api.errors import problem_response
+from app.api.logs import key_id
 from app.storage import REQUEST_KEY, StoredAnswer
 
 __all__ = ["AnswerStore", "IdempotencyMiddleware", "MemoryAnswers"]
@@ -77,7 +78,7 @@ class IdempotencyMiddleware:
             return
         messages, body = await _read_body(receive)
         digest = hashlib.sha256(body).hexdigest()
-        key = f"{_caller(headers)}|{path}|{given}"
+        key = f"{key_id(headers.get(b'authorization', b''))}|{path}|{given}"
         now = time.time()
         with self._lock:
             if key in self._running:
@@ -160,8 +161,3 @@ async def _read_body(receive: Receive) -> tuple[list[Message], bytes]:
             break
     return messages, bytes(body)
 
-
-def _caller(headers: dict[bytes, bytes]) -> str:
-    """Who sent the request, for scoping keys: a digest of its API key, never the key."""
-    auth = headers.get(b"authorization", b"")
-    return hashlib.sha256(auth).hexdigest()[:16] if auth else "-"

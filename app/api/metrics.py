@@ -24,6 +24,7 @@ from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily, Metri
 from prometheus_client.registry import Collector
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from app.api.logs import CALLER, key_id, log_access
 from app.core import Fleet, PlanStats
 
 __all__ = ["Metrics", "MetricsMiddleware"]
@@ -81,8 +82,9 @@ class Metrics:
 
 
 class MetricsMiddleware:
-    """Counts every HTTP request by method, route template and status, times it, and
-    counts problem answers by their type."""
+    """Counts every HTTP request by method, route template and status, times it, counts
+    problem answers by their type, and writes its access-log line (logs.py); it also
+    names the caller (logs.CALLER) for everything the request logs."""
 
     def __init__(self, app: ASGIApp, metrics: Metrics) -> None:
         self.app = app
@@ -93,6 +95,7 @@ class MetricsMiddleware:
             await self.app(scope, receive, send)
             return
         began = time.perf_counter()
+        CALLER.set(key_id(dict(scope.get("headers", [])).get(b"authorization", b"")))
         status = 500
         problem = bytearray()
         is_problem = streaming = False
@@ -121,6 +124,8 @@ class MetricsMiddleware:
                     time.perf_counter() - began)
             if is_problem:
                 self.metrics.problems.labels(_problem_type(bytes(problem))).inc()
+            log_access(method, scope.get("path", ""), template, status,
+                       time.perf_counter() - began)
 
 
 def _problem_type(body: bytes) -> str:

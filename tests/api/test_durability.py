@@ -136,7 +136,7 @@ def test_an_unreadable_state_file_stops_the_service_and_is_left_as_it_was(
 def test_a_failed_write_answers_503_and_takes_no_later_change(tmp_path: Path) -> None:
     app = make_app(state_path=str(tmp_path / "state.db"))
     with TestClient(app) as c:
-        app.state.agv.registry.store._db.close()  # the disk is gone
+        app.state.agv.registry.store.inner._db.close()  # the disk is gone
         r = c.post("/v1/maps/paper-8x8/reservations", json={
             "agv_id": "crew", "node": 5, "start": 0.0, "end": 1.0})
         body = assert_problem(r, 503, "state-store-failed")
