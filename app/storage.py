@@ -200,26 +200,19 @@ class SqliteStore:
     def record(self, map_id: str, op: str, args: dict[str, Any]) -> None:
         """Commit one operation (called under the map's lock, so in the map's order)."""
         text = json.dumps(args, separators=(",", ":"))
-
         request = REQUEST_KEY.get()
 
         def write() -> None:
-            self._db.execute("BEGIN IMMEDIATE")
-            try:
-                cur = self._db.execute("INSERT INTO ops (map_id, op, args) VALUES (?, ?, ?)",
-                                       (map_id, op, text))
-                if request is not None:
-                    self._db.execute("INSERT OR IGNORE INTO idempotency (key, body_hash, "
-                                     "created) VALUES (?, ?, ?)", (*request, time.time()))
-                if op == "map.add":  # the maps are restored in the order they came
-                    self._db.execute("INSERT INTO maps VALUES (?, ?)", (map_id, cur.lastrowid))
-                self._db.execute("COMMIT")
-            except BaseException:
-                self._db.execute("ROLLBACK")
-                raise
+            cur = self._db.execute("INSERT INTO ops (map_id, op, args) VALUES (?, ?, ?)",
+                                   (map_id, op, text))
+            if request is not None:
+                self._db.execute("INSERT OR IGNORE INTO idempotency (key, body_hash, created) "
+                                 "VALUES (?, ?, ?)", (*request, time.time()))
+            if op == "map.add":  # the maps are restored in the order they came
+                self._db.execute("INSERT INTO maps VALUES (?, ?)", (map_id, cur.lastrowid))
 
         with self._lock:
-            self._write(write)
+            self._transaction(write)
             self._pending[map_id] = self._pending.get(map_id, 0) + 1
             due = self._pending[map_id] >= self.compact_every
             capture = self._capture.get(map_id)
@@ -232,36 +225,22 @@ class SqliteStore:
         blob = pickle.dumps(capture(), protocol=pickle.HIGHEST_PROTOCOL)
         with self._lock:
             def write() -> None:
-                self._db.execute("BEGIN IMMEDIATE")
-                try:
-                    row = self._db.execute("SELECT MAX(seq) FROM ops WHERE map_id = ?",
-                                           (map_id,)).fetchone()
-                    seq = row[0] or 0
-                    self._db.execute("INSERT OR REPLACE INTO snapshots VALUES (?, ?, ?, ?)",
-                                     (map_id, seq, SNAPSHOT_FORMAT, blob))
-                    self._db.execute("DELETE FROM ops WHERE map_id = ? AND seq <= ?",
-                                     (map_id, seq))
-                    self._db.execute("COMMIT")
-                except BaseException:
-                    self._db.execute("ROLLBACK")
-                    raise
-            self._write(write)
+                row = self._db.execute("SELECT MAX(seq) FROM ops WHERE map_id = ?",
+                                       (map_id,)).fetchone()
+                seq = row[0] or 0
+                self._db.execute("INSERT OR REPLACE INTO snapshots VALUES (?, ?, ?, ?)",
+                                 (map_id, seq, SNAPSHOT_FORMAT, blob))
+                self._db.execute("DELETE FROM ops WHERE map_id = ? AND seq <= ?", (map_id, seq))
+            self._transaction(write)
             self._pending[map_id] = 0
 
     def forget(self, map_id: str) -> None:
         """The map was removed: its rows go (one transaction)."""
         with self._lock:
             def write() -> None:
-                self._db.execute("BEGIN IMMEDIATE")
-                try:
-                    self._db.execute("DELETE FROM ops WHERE map_id = ?", (map_id,))
-                    self._db.execute("DELETE FROM snapshots WHERE map_id = ?", (map_id,))
-                    self._db.execute("DELETE FROM maps WHERE map_id = ?", (map_id,))
-                    self._db.execute("COMMIT")
-                except BaseException:
-                    self._db.execute("ROLLBACK")
-                    raise
-            self._write(write)
+                for table in ("ops", "snapshots", "maps"):
+                    self._db.execute(f"DELETE FROM {table} WHERE map_id = ?", (map_id,))
+            self._transaction(write)
             self._pending.pop(map_id, None)
             self._capture.pop(map_id, None)
 
@@ -279,19 +258,23 @@ class SqliteStore:
         """Store a request's answer, and forget answers created before `older_than`."""
         with self._lock:
             def write() -> None:
-                self._db.execute("BEGIN IMMEDIATE")
-                try:
-                    self._db.execute(
-                        "INSERT OR REPLACE INTO idempotency VALUES (?, ?, ?, ?, ?, ?)",
-                        (key, answer.body_hash, answer.created, answer.status,
-                         json.dumps(answer.headers), answer.body))
-                    self._db.execute("DELETE FROM idempotency WHERE created < ?",
-                                     (older_than,))
-                    self._db.execute("COMMIT")
-                except BaseException:
-                    self._db.execute("ROLLBACK")
-                    raise
-            self._write(write)
+                self._db.execute("INSERT OR REPLACE INTO idempotency VALUES (?, ?, ?, ?, ?, ?)",
+                                 (key, answer.body_hash, answer.created, answer.status,
+                                  json.dumps(answer.headers), answer.body))
+                self._db.execute("DELETE FROM idempotency WHERE created < ?", (older_than,))
+            self._transaction(write)
+
+    def _transaction(self, body: Callable[[], object]) -> None:
+        """`body`'s statements as one transaction: all of them on disk, or none."""
+        def write() -> None:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                body()
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+        self._write(write)
 
     def _write(self, write: Callable[[], object]) -> None:
         if self._failed is not None:

@@ -1,6 +1,7 @@
 """The planner core: pure Python (no web framework), see docs/planning-model.md.
 
-    maps        grids.grid_map, grids.load_movingai, graph.WarehouseMap.from_specs
+    maps        grids.grid_map, grids.load_movingai, graph.WarehouseMap.from_specs,
+                lif.parse_lif (VDA LIF layouts)
     kinematics  kinematics.VehicleProfile (arc and turn times)
     rules       conflicts: each §4 rule once, as a test between windows and as what a
                 search avoids (free intervals, forbidden departures), TIME_EPS
@@ -21,6 +22,8 @@
                 propagation)
     state       fleet.Fleet (one map: plan+commit under its own lock, snapshots for
                 readers), registry.MapRegistry, events.EventLog
+    durability  journal (what each change records, the Store protocol, map specs),
+                replay (apply a recorded change, capture and restore a fleet)
     errors      errors: the exception tree, format_span for messages
 """
 

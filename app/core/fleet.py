@@ -19,16 +19,7 @@ from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
-from app.core.journal import (
-    NO_JOURNAL,
-    SNAPSHOT_FORMAT,
-    FleetState,
-    Journal,
-    map_from_spec,
-    map_spec,
-    route_from_record,
-    route_record,
-)
+from app.core.journal import NO_JOURNAL, Journal, route_record
 from app.core.kinematics import VehicleProfile
 from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
@@ -745,83 +736,9 @@ class Fleet:
             return count
 
 
-    # -- durability: what is recorded, replayed and snapshotted (journal.py) ----------------
+    # -- durability: every change is recorded (journal.py; replay.py plays it back) --------
     def _record(self, op: str, **args: Any) -> None:
         self.journal.record(self.map_id, op, args)
-
-    def apply(self, op: str, args: dict[str, Any]) -> None:
-        """Replay one recorded operation (on a fleet with no journal: nothing is recorded
-        again). A route is committed as it was answered, never searched for again."""
-        a = args
-        with self._lock:
-            if op == "route.commit":
-                route = route_from_record(a["agv"], a["route"])
-                self._commit(PlannedRoute(route, *self.execution.windows(self.map, route)))
-            elif op == "route.replan":
-                old = self._route_of(a["agv"])
-                new = route_from_record(a["agv"], a["route"])
-                self._commit_replan(old, replace(
-                    new, start_time=old.start_time, start_heading=old.start_heading,
-                    held_from=old.held_from, reported=old.reported,
-                    released_until=old.released_until, delay=old.delay,
-                    order_updates=list(old.order_updates), order_id=old.order_id))
-            elif op == "route.release":
-                self.release_route(a["agv"])
-            elif op == "report":
-                self.report(a["agv"], a["node"], a["time"], a["step"])
-            elif op == "report_time":
-                self.report_time(a["agv"], a["time"])
-            elif op == "delay":
-                self.delay(a["agv"], a["node"], a["until"])
-            elif op == "clock":
-                self.advance_clock(a["time"])
-            elif op == "idle":
-                self.set_idle(a["agv"], a["node"], a["heading"], a["since"])
-            elif op == "agv.remove":
-                self.remove_agv(a["agv"])
-            elif op == "hold.add":
-                self.add_hold(a["holder"], a["node"], a["start"], a["end"])
-            elif op == "hold.remove":
-                self.remove_hold(a["id"])
-            elif op == "order.sent":
-                self.order_update(a["agv"], a["after"])
-            elif op == "prune":
-                self.prune(a["before"])
-            else:
-                raise ValueError(f"unknown operation {op!r}")
-
-    def capture(self) -> FleetState:
-        """This map's state as plain data (a consistent copy: taken under the lock)."""
-        with self._lock:
-            windows, next_id = self.table.export()
-            events, next_event = self.events.export()
-            return FleetState(
-                SNAPSHOT_FORMAT,
-                map_spec(self.map_id, self.map, self.profile, self.execution, self.stations),
-                windows, next_id,
-                {agv: r.snapshot() for agv, r in self.routes.items()},
-                {agv: replace(i) for agv, i in self.idle.items()},
-                self.map_time, events, next_event, dict(self.dispatch.hold_pending))
-
-    @classmethod
-    def restore(cls, state: FleetState, cache: HeuristicCache, budget: PlanningBudget,
-                max_agvs: int, clock: Callable[[], float], journal: Journal = NO_JOURNAL
-                ) -> Fleet:
-        """A fleet with the state `capture` took (its map built anew from the spec)."""
-        wmap, profile, execution, stations = map_from_spec(state.spec)
-        fleet = cls(state.spec["id"], wmap, profile, cache, budget, max_agvs, clock,
-                    execution=execution, stations=stations, journal=journal)
-        fleet.table = ReservationTable.restored(fleet.table.clearance, state.windows,
-                                                state.next_window_id)
-        fleet.routes.update(state.routes)
-        fleet.idle.update(state.idle)
-        fleet.map_time = state.map_time
-        fleet.events = EventLog.restored(state.events, state.next_event_id,
-                                         fleet.events.keep)
-        fleet.dispatch = Dispatcher(wmap, fleet.execution, fleet.table, fleet.routes,
-                                    fleet.events, lambda: fleet.map_time)
-        fleet.dispatch.hold_pending.update(state.hold_pending)
-        return fleet
 
 
 def _of_a_route(window: NodeWindow | LaneWindow) -> bool:

@@ -7,8 +7,10 @@ import itertools
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
+from functools import partial
 from typing import Any
 
+from app.core import replay
 from app.core.errors import Conflict, InvalidMap, LimitReached, NotFound
 from app.core.execution import ExecutionModel
 from app.core.fleet import Fleet
@@ -83,7 +85,7 @@ class MapRegistry:
             # Recorded under the registry's lock: before any change of the new map.
             self.store.record(map_id, "map.add",
                               map_spec(map_id, wmap, profile, fleet.execution, stations))
-            self.store.attach(map_id, fleet.capture)
+            self.store.attach(map_id, partial(replay.capture, fleet))
             self._fleets[map_id] = fleet
             return fleet
 
@@ -117,8 +119,8 @@ class MapRegistry:
         for map_id, snapshot, ops in maps:
             try:
                 if snapshot is not None:
-                    fleet = Fleet.restore(snapshot, self.cache, self.budget, self.max_agvs,
-                                          self.clock)
+                    fleet = replay.restore(snapshot, self.cache, self.budget,
+                                           self.max_agvs, self.clock)
                 else:
                     wmap, profile, execution, stations = map_from_spec(ops[0][1])
                     fleet = Fleet(map_id, wmap, profile, self.cache, self.budget,
@@ -127,7 +129,7 @@ class MapRegistry:
                     ops = ops[1:]
                 for i, (op, args) in enumerate(ops):
                     try:
-                        fleet.apply(op, args)
+                        replay.apply(fleet, op, args)
                     except Exception as exc:
                         raise ReplayFailed(f"map {map_id!r}: operation {i + 1} ({op}) does "
                                            f"not replay: {type(exc).__name__}: {exc}") from exc
@@ -138,6 +140,6 @@ class MapRegistry:
                                    f"{type(exc).__name__}: {exc}") from exc
             self.cache.pin(fleet.map, fleet.profile, fleet.stations)
             fleet.journal = self.store
-            self.store.attach(map_id, fleet.capture)
+            self.store.attach(map_id, partial(replay.capture, fleet))
             with self._lock:
                 self._fleets[map_id] = fleet

@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, note, settings
 from hypothesis import strategies as st
 
-from app.core import CoreError, Fleet, HeuristicCache, PlanningBudget
+from app.core import CoreError, Fleet, HeuristicCache, PlanningBudget, replay
 from app.core.journal import FleetState
 from tests.core.test_execution import EXAMPLES, cases, eager_run
 from tests.core.test_properties import apply, scenarios
@@ -39,15 +39,15 @@ def replayed(live: Fleet, ops: list[tuple[str, str, dict[str, Any]]],
         fresh = Fleet(live.map_id, live.map, live.profile, HeuristicCache(),
                       execution=live.execution)
     else:
-        fresh = Fleet.restore(pickle.loads(pickle.dumps(start)), HeuristicCache(),
-                              PlanningBudget(), live.max_agvs, live.clock)
+        fresh = replay.restore(pickle.loads(pickle.dumps(start)), HeuristicCache(),
+                               PlanningBudget(), live.max_agvs, live.clock)
     for _, op, args in ops:
-        fresh.apply(op, args)
+        replay.apply(fresh, op, args)
     return fresh
 
 
 def assert_same(live: Fleet, other: Fleet) -> None:
-    a, b = live.capture(), other.capture()
+    a, b = replay.capture(live), replay.capture(other)
     for name in FleetState.__slots__:  # type: ignore[attr-defined]
         assert getattr(a, name) == getattr(b, name), name
 
@@ -60,14 +60,14 @@ def test_replaying_operation_sequences_rebuilds_the_state(
     spec, profile, ops = scenario
     journal = ListJournal()
     fl = Fleet("test", spec.build(), PROFILES[profile], HeuristicCache(), journal=journal)
-    snapshots: list[tuple[int, FleetState]] = [(0, fl.capture())]
+    snapshots: list[tuple[int, FleetState]] = [(0, replay.capture(fl))]
     for op in ops:
         count = len(journal.ops)
         try:
             apply(fl, op)
         except CoreError:
             assert len(journal.ops) == count, f"{op} failed but was recorded"
-        snapshots.append((len(journal.ops), fl.capture()))
+        snapshots.append((len(journal.ops), replay.capture(fl)))
     note(repr(journal.ops))
     assert_same(fl, replayed(fl, journal.ops))
     # From a snapshot part way, with the operations after it.

@@ -1,0 +1,107 @@
+"""Playing a map's recorded changes back (journal.py): replay one operation on a fleet,
+take a snapshot of a fleet's state, build a fleet from one.
+
+Replay goes through the fleet's own methods with the recorded arguments, so a change
+happens again exactly as it did; a route is committed as it was answered through the
+fleet's commit path (`_commit`, `_commit_replan`: what `plan` does once it has a route),
+never searched for again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from typing import Any
+
+from app.core.dispatch import Dispatcher
+from app.core.events import EventLog
+from app.core.fleet import Fleet
+from app.core.heuristics import HeuristicCache
+from app.core.journal import (
+    NO_JOURNAL,
+    SNAPSHOT_FORMAT,
+    FleetState,
+    Journal,
+    map_from_spec,
+    map_spec,
+    route_from_record,
+)
+from app.core.planner import PlannedRoute
+from app.core.reservations import ReservationTable
+from app.core.search_stats import PlanningBudget
+
+__all__ = ["apply", "capture", "restore"]
+
+
+def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
+    """Replay one recorded operation (on a fleet with no journal: nothing is recorded
+    again)."""
+    if op == "route.commit":
+        route = route_from_record(a["agv"], a["route"])
+        with fleet._lock:
+            fleet._commit(PlannedRoute(route, *fleet.execution.windows(fleet.map, route)))
+    elif op == "route.replan":
+        with fleet._lock:
+            old = fleet._route_of(a["agv"])
+            new = route_from_record(a["agv"], a["route"])
+            fleet._commit_replan(old, replace(
+                new, start_time=old.start_time, start_heading=old.start_heading,
+                held_from=old.held_from, reported=old.reported,
+                released_until=old.released_until, delay=old.delay,
+                order_updates=list(old.order_updates), order_id=old.order_id))
+    elif op == "route.release":
+        fleet.release_route(a["agv"])
+    elif op == "report":
+        fleet.report(a["agv"], a["node"], a["time"], a["step"])
+    elif op == "report_time":
+        fleet.report_time(a["agv"], a["time"])
+    elif op == "delay":
+        fleet.delay(a["agv"], a["node"], a["until"])
+    elif op == "clock":
+        fleet.advance_clock(a["time"])
+    elif op == "idle":
+        fleet.set_idle(a["agv"], a["node"], a["heading"], a["since"])
+    elif op == "agv.remove":
+        fleet.remove_agv(a["agv"])
+    elif op == "hold.add":
+        fleet.add_hold(a["holder"], a["node"], a["start"], a["end"])
+    elif op == "hold.remove":
+        fleet.remove_hold(a["id"])
+    elif op == "order.sent":
+        fleet.order_update(a["agv"], a["after"])
+    elif op == "prune":
+        fleet.prune(a["before"])
+    else:
+        raise ValueError(f"unknown operation {op!r}")
+
+
+def capture(fleet: Fleet) -> FleetState:
+    """The fleet's state as plain data (a consistent copy: taken under its lock)."""
+    with fleet._lock:
+        windows, next_id = fleet.table.export()
+        events, next_event = fleet.events.export()
+        return FleetState(
+            SNAPSHOT_FORMAT,
+            map_spec(fleet.map_id, fleet.map, fleet.profile, fleet.execution, fleet.stations),
+            windows, next_id,
+            {agv: r.snapshot() for agv, r in fleet.routes.items()},
+            {agv: replace(i) for agv, i in fleet.idle.items()},
+            fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending))
+
+
+def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
+            clock: Callable[[], float], journal: Journal = NO_JOURNAL) -> Fleet:
+    """A fleet with the state `capture` took (its map built anew from the spec)."""
+    wmap, profile, execution, stations = map_from_spec(state.spec)
+    fleet = Fleet(state.spec["id"], wmap, profile, cache, budget, max_agvs, clock,
+                  execution=execution, stations=stations, journal=journal)
+    fleet.table = ReservationTable.restored(fleet.table.clearance, state.windows,
+                                            state.next_window_id)
+    fleet.routes.update(state.routes)
+    fleet.idle.update(state.idle)
+    fleet.map_time = state.map_time
+    fleet.events = EventLog.restored(state.events, state.next_event_id, fleet.events.keep)
+    fleet.dispatch = Dispatcher(wmap, fleet.execution, fleet.table, fleet.routes,
+                                fleet.events, lambda: fleet.map_time)
+    fleet.dispatch.hold_pending.update(state.hold_pending)
+    return fleet
