@@ -43,6 +43,7 @@ QUICK: dict[str, list[str]] = {
     "algorithms": ["algorithms_bench.py", "--counts", "25,50,100"],
     "profile": ["profile_core.py", "--queries", "30"],
     "durability": ["durability_bench.py", "--rounds", "7", "--commits", "200"],
+    "parallel": ["parallel_bench.py", "--rounds", "5", "--seconds", "3"],
     **{f"lifelong-{mode}-{ticks}": ["lifelong.py", "--instance", LORR, "--ticks", str(ticks),
                                     "--mode", mode]
        for mode, ticks in (("confirmed", 5000), ("confirmed", 1000), ("timetable", 1000))},
@@ -57,7 +58,7 @@ FULL: dict[str, list[str]] = {
 }
 # The longest first: it takes one worker for most of the run, the rest share the other.
 ORDER = ("lifelong-confirmed-5000", "lifelong-timetable-5000", "scale", "heuristics", "core",
-         "peers", "algorithms", "profile", "durability", "lifelong-confirmed-1000",
+         "peers", "algorithms", "profile", "durability", "parallel", "lifelong-confirmed-1000",
          "lifelong-timetable-1000")
 
 
@@ -347,6 +348,22 @@ def sec_durability(r: dict[str, Any]) -> str:
     ])
 
 
+def sec_parallel(r: dict[str, Any]) -> str:
+    d = r["data"]
+    med = d["median"]
+    rows = [[k, f(med[k], 0), f(min(d["rates"][k]), 0), f(max(d["rates"][k]), 0)]
+            for k in ("1", "2")]
+    return "\n".join([
+        "### Issue 12, two clients on one busy map\n",
+        f"`{r['command']}` ({r['seconds']:.0f} s): warehouse-10-20-10-2-1 with {d['agvs']} AGVs "
+        f"committed (engine {d['engine']}), dry-run route requests from one thread and from "
+        f"two at once, {d['rounds']} rounds of {d['seconds']:g} s each, alternating.\n",
+        table(["clients", "requests/s, median", "min", "max"], rows),
+        f"\n- two / one: **{f(d['ratio'])}** (goal ≥ {d['target']}: "
+        f"{'met' if d['ok'] else 'missed'})",
+    ])
+
+
 def machine(load_start: float | None = None) -> str:
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -446,6 +463,8 @@ def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]]
         parts += [sec_profile(results["profile"]), ""]
     if results.get("durability", {}).get("data"):
         parts += [sec_durability(results["durability"]), ""]
+    if results.get("parallel", {}).get("data"):
+        parts += [sec_parallel(results["parallel"]), ""]
     lifelong = [r for n, r in sorted(results.items()) if n.startswith("lifelong")]
     done = [r for r in lifelong if r.get("data")]
     if done:

@@ -6,6 +6,8 @@
 #include <pybind11/stl.h>
 
 #include <cstring>
+#include <mutex>
+#include <shared_mutex>
 #include <string>
 
 #include "exact.hpp"
@@ -108,8 +110,10 @@ py::tuple plan(const MapArrays& map, const WindowTable& table, const py::buffer&
     req.tie_budget = tie_budget;
     SearchResult result;
     {
-        // The buffers stay alive (the caller holds them) and nothing else Python is read.
+        // The buffers stay alive (the caller holds them) and nothing else Python is read;
+        // the window arrays do not change while the search reads them.
         py::gil_scoped_release release;
+        std::shared_lock<std::shared_mutex> reading(table.mutex());
         result = plan_sipp(map, table, h, req);
     }
     py::list steps;
@@ -137,6 +141,19 @@ py::tuple exact(const MapArrays& map, int32_t target) {
                           as_bytes(t.counts));
 }
 
+// A change of the window arrays: it waits (GIL released) until no search reads them.
+template <class R, class... Args>
+auto changing(R (WindowTable::*method)(Args...)) {
+    return [method](WindowTable& table, Args... args) -> R {
+        std::unique_lock<std::shared_mutex> writing(table.mutex(), std::defer_lock);
+        {
+            py::gil_scoped_release release;
+            writing.lock();
+        }
+        return (table.*method)(args...);
+    };
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_engine, m) {
@@ -144,16 +161,17 @@ PYBIND11_MODULE(_engine, m) {
 
     py::class_<WindowTable>(m, "WindowTable")
         .def(py::init<double>(), py::arg("clearance"))
-        .def("add_node", &WindowTable::add_node)
-        .def("remove_node", &WindowTable::remove_node)
-        .def("add_lane", &WindowTable::add_lane)
-        .def("remove_lane", &WindowTable::remove_lane)
-        .def("clear", &WindowTable::clear)
+        .def("add_node", changing(&WindowTable::add_node))
+        .def("remove_node", changing(&WindowTable::remove_node))
+        .def("add_lane", changing(&WindowTable::add_lane))
+        .def("remove_lane", changing(&WindowTable::remove_lane))
+        .def("clear", changing(&WindowTable::clear))
         .def_property_readonly("clearance", &WindowTable::clearance)
         .def_property_readonly("node_window_count", &WindowTable::node_window_count)
         .def_property_readonly("lane_window_count", &WindowTable::lane_window_count)
         .def("safe_intervals", [](const WindowTable& t, int32_t node, int32_t exclude) {
             SafeIntervals s;
+            std::shared_lock<std::shared_mutex> reading(t.mutex());
             t.safe_intervals(node, exclude, s);
             return py::make_tuple(s.los, s.his);
         });

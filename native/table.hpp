@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <shared_mutex>
 #include <vector>
 
 #include "intervals.hpp"
@@ -52,6 +53,11 @@ public:
     void clear();
 
     double clearance() const { return clearance_; }
+
+    // Searches read the arrays under a shared lock, changes take it exclusively (the
+    // bindings do both, with the GIL released while they wait): a search planning outside
+    // the fleet's lock never sees a change half made.
+    std::shared_mutex& mutex() const { return mutex_; }
     size_t node_window_count() const;
     size_t lane_window_count() const;
 
@@ -81,6 +87,7 @@ public:
     }
 
 private:
+    mutable std::shared_mutex mutex_;
     double clearance_;
     std::vector<std::vector<NodeWindow>> nodes_;  // each sorted by (lo, hi, holder)
     std::vector<std::vector<LaneWindow>> lanes_;  // each sorted by start

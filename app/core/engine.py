@@ -10,10 +10,10 @@ per map and profile, below), the heuristic table's typed arrays as they are, and
 reservation table's flat copy (native_arrays.WindowArrays); the search runs with the GIL
 released and returns the route's steps and its statistics.
 
-The engine reads the reservation table's arrays in place while it searches: the caller
-must keep the table from changing meanwhile (today the fleet's lock does, as it does for
-the Python engine). Planning without that lock will need a snapshot or a version check of
-the window arrays, not just of the Python table.
+The engine reads the reservation table's arrays in place while it searches, under a
+shared lock of the arrays' own (native/table.hpp) that every change takes exclusively:
+so the fleet can run the search outside its own lock (fleet.Fleet.plan) — reads and other
+searches go on meanwhile, changes wait for it — and commits only if nothing changed.
 """
 
 from __future__ import annotations

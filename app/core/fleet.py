@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
+from app.core import engine
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
 from app.core.environment import PlanRequest
@@ -26,7 +27,10 @@ from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step
 from app.core.search_stats import PlanningBudget
 
-__all__ = ["UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
+__all__ = ["OPTIMISTIC_TRIES", "UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
+
+#: Searches outside the map's lock before one runs under it.
+OPTIMISTIC_TRIES = 3
 
 
 class _Unset:
@@ -109,6 +113,8 @@ class Fleet:
         self.journal = journal
         #: Routes re-timed since the fleet was made (for metrics).
         self.retimings = 0
+        #: Changes so far: a search planned outside the lock commits only if it is the same.
+        self._version = 0
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
 
@@ -132,26 +138,56 @@ class Fleet:
         """Plan (and unless `dry_run`, commit) a route; nothing is committed on error.
         `replan`: the AGV's route in progress goes on from its last released step."""
         s, g = self.map.index(start), self.map.index(goal)
-        with self._lock:
-            if replan:
+        t0 = self.clock() if start_time is None else float(start_time)
+        if replan:
+            with self._lock:
                 return self._replan(agv_id, s, g, start_heading, algorithm, heuristic,
                                     dry_run).snapshot()
-            t0 = self.clock() if start_time is None else float(start_time)
-            heading = self._bound_start(agv_id, s, t0, start_heading)
-            if self._is_new(agv_id) and len(self.routes) + len(self.idle) >= self.max_agvs:
-                raise LimitReached(
-                    f"this map already has {self.max_agvs} AGVs, the limit: remove one "
-                    "(its route or the AGV) first"
-                )
-            planned = plan_route(
-                PlanRequest(self.map, self.profile, self.table, self.execution, agv_id, s, g,
-                            t0, heading, algorithm, heuristic, self._standing_since(agv_id)),
-                self.cache, self.budget)
-            if not dry_run:
-                record = route_record(planned.route)  # as planned: commit may re-time it
-                self._commit(planned)
-                self._record("route.commit", agv=agv_id, route=record)
-            return planned.route.snapshot()
+        # The compiled search plans outside the lock, against the table as it is then
+        # (its window arrays cannot change under it), and commits only if nothing changed
+        # meanwhile; else it plans again, the last time under the lock: a stream of
+        # changes cannot starve it. The Python search (the reference) plans under the lock.
+        tries = OPTIMISTIC_TRIES if algorithm == "sipp" and engine.selected() == "native" \
+            else 0
+        for attempt in range(tries + 1):
+            with self._lock:
+                version = self._version
+                request = self._plan_request(agv_id, s, g, t0, start_heading, algorithm,
+                                             heuristic)
+                if attempt == tries:
+                    return self._finish(plan_route(request, self.cache, self.budget), dry_run)
+            try:
+                planned = plan_route(request, self.cache, self.budget)
+            except Exception:
+                with self._lock:
+                    if self._version == version:
+                        raise  # nothing changed: the refusal stands
+                continue
+            with self._lock:
+                if self._version == version:
+                    return self._finish(planned, dry_run)
+        raise AssertionError("unreachable: the last attempt plans under the lock")
+
+    def _plan_request(self, agv_id: str, s: int, g: int, t0: float,
+                      start_heading: str | float | _Unset | None, algorithm: str,
+                      heuristic: str) -> PlanRequest:
+        """What the search is asked (checked against the fleet as it is: under the lock)."""
+        heading = self._bound_start(agv_id, s, t0, start_heading)
+        if self._is_new(agv_id) and len(self.routes) + len(self.idle) >= self.max_agvs:
+            raise LimitReached(
+                f"this map already has {self.max_agvs} AGVs, the limit: remove one "
+                "(its route or the AGV) first"
+            )
+        return PlanRequest(self.map, self.profile, self.table, self.execution, agv_id, s, g,
+                           t0, heading, algorithm, heuristic, self._standing_since(agv_id))
+
+    def _finish(self, planned: PlannedRoute, dry_run: bool) -> Route:
+        """Commit a planned route (unless a dry run), under the lock."""
+        if not dry_run:
+            record = route_record(planned.route)  # as planned: commit may re-time it
+            self._commit(planned)
+            self._record("route.commit", agv=planned.route.agv_id, route=record)
+        return planned.route.snapshot()
 
     def _route_of(self, agv_id: str) -> Route:
         route = self.routes.get(agv_id)
@@ -738,6 +774,8 @@ class Fleet:
 
     # -- durability: every change is recorded (journal.py; replay.py plays it back) --------
     def _record(self, op: str, **args: Any) -> None:
+        """Every change ends here (under the lock): it is counted, then recorded."""
+        self._version += 1
         self.journal.record(self.map_id, op, args)
 
 
