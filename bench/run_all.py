@@ -1,12 +1,14 @@
-"""Run every benchmark (issues 2, 5, 10 and 14), rewrite docs/benchmarks.md's tables and the plots.
+"""Run every benchmark (issues 2, 5, 10, 12 and 14), rewrite docs/benchmarks.md's tables
+and plots.
 
     make bench                      # = .venv/bin/python bench/run_all.py
     .venv/bin/python bench/run_all.py [--full] [--jobs 2] [--docs DIR] [--keep DIR]
 
 Each benchmark is its own script (see its docstring) run as a subprocess with --json; two
-run side by side (--jobs). Sizes are chosen so that the whole run takes under 20 minutes
-on a 2-core machine (the 5,000-tick lifelong run takes one core for most of it, the others
-share the second); --full runs more requests per level and per heuristic and the lifelong
+run side by side (--jobs), then the two that measure both cores (ALONE) one by one. Sizes
+are chosen so that the whole run takes under 10 minutes on a 2-core machine (the
+5,000-tick lifelong run takes one core for most of it, the others share the second);
+--full runs more requests per level and per heuristic and the lifelong
 instance at 5,000 ticks in timetable mode too, which takes longer.
 Only the part of docs/benchmarks.md between the `bench:begin` and `bench:end` markers is
 rewritten; the notes after it are kept.
@@ -56,6 +58,9 @@ FULL: dict[str, list[str]] = {
     "lifelong-timetable-5000": ["lifelong.py", "--instance", LORR, "--ticks", "5000",
                                 "--mode", "timetable"],
 }
+#: Run after the others, alone: they measure what two cores do (two clients at once; the
+#: fsync cost against the in-memory commit), which a neighbouring benchmark would halve.
+ALONE = frozenset({"durability", "parallel"})
 # The longest first: it takes one worker for most of the run, the rest share the other.
 ORDER = ("lifelong-confirmed-5000", "lifelong-timetable-5000", "scale", "heuristics", "core",
          "peers", "algorithms", "profile", "durability", "parallel", "lifelong-confirmed-1000",
@@ -501,9 +506,13 @@ def main() -> None:
         where = saved.get("machine") or machine()
     else:
         load_start = os.getloadavg()[0]
+        shared = [n for n in names if n not in ALONE]
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            futures = {n: pool.submit(run_one, n, plan[n], out_dir) for n in names}
+            futures = {n: pool.submit(run_one, n, plan[n], out_dir) for n in shared}
             results = {n: fut.result() for n, fut in futures.items()}
+        for n in names:  # then, one by one, those that measure the machine's two cores
+            if n in ALONE:
+                results[n] = run_one(n, plan[n], out_dir)
         seconds = time.perf_counter() - began
         argv = sys.argv[1:]
         where = machine(load_start)

@@ -138,7 +138,10 @@ def problem_response(slug: str, detail: str, status: int | None = None,
                      instance: str | None = None, headers: Mapping[str, str] | None = None,
                      title: str | None = None, **extra: Any) -> JSONResponse:
     body = problem_body(slug, detail, status, instance, title, **extra)
-    return JSONResponse(body, status_code=body["status"], headers=dict(headers or {}),
+    out = dict(headers or {})
+    if body["status"] == 503:  # the contract: every 503 says when to come back
+        out.setdefault("Retry-After", "5")
+    return JSONResponse(body, status_code=body["status"], headers=out,
                         media_type=PROBLEM_MEDIA_TYPE)
 
 

@@ -119,7 +119,9 @@ def test_not_ready_while_shutting_down() -> None:
     app = make_app()
     with TestClient(app) as c:
         app.state.agv.ready = False
-        assert_problem(c.get("/readyz"), 503, "not-ready")
+        r = c.get("/readyz")
+        assert_problem(r, 503, "not-ready")
+        assert r.headers["Retry-After"] == "5"  # every 503 says when to come back
         assert c.get("/healthz").status_code == 200
 
 
