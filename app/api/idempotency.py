@@ -80,14 +80,15 @@ class IdempotencyMiddleware:
         digest = hashlib.sha256(body).hexdigest()
         key = f"{key_id(headers.get(b'authorization', b''))}|{path}|{given}"
         now = time.time()
-        with self._lock:
-            if key in self._running:
-                await problem_response(
-                    "idempotency-key-in-use", "a request with this Idempotency-Key is still "
-                    "running: wait for its answer, then retry to get it again", 409,
-                    path)(scope, receive, send)
-                return
+        with self._lock:  # (never held across an await: it is a thread lock)
+            running = key in self._running
             self._running.add(key)
+        if running:
+            await problem_response(
+                "idempotency-key-in-use", "a request with this Idempotency-Key is still "
+                "running: wait for its answer, then retry to get it again", 409,
+                path)(scope, receive, send)
+            return
         try:
             stored = self.answers.answer(key)
             if stored is not None and stored.created >= now - self.ttl:
