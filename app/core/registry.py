@@ -16,7 +16,7 @@ from app.core.execution import ExecutionModel
 from app.core.fleet import Fleet
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicCache
-from app.core.journal import NO_JOURNAL, FleetState, ReplayFailed, Store, map_from_spec, map_spec
+from app.core.journal import NO_JOURNAL, FleetState, ReplayFailed, Store, map_spec
 from app.core.kinematics import VehicleProfile
 from app.core.search_stats import PlanningBudget
 
@@ -121,23 +121,19 @@ class MapRegistry:
                 if snapshot is not None:
                     fleet = replay.restore(snapshot, self.cache, self.budget,
                                            self.max_agvs, self.clock)
-                else:
-                    wmap, profile, execution, stations = map_from_spec(ops[0][1])
-                    fleet = Fleet(map_id, wmap, profile, self.cache, self.budget,
-                                  self.max_agvs, self.clock, execution=execution,
-                                  stations=stations)
+                else:  # never snapshotted: from its registration on
+                    fleet = replay.new_fleet(ops[0][1], self.cache, self.budget,
+                                             self.max_agvs, self.clock)
                     ops = ops[1:]
-                for i, (op, args) in enumerate(ops):
-                    try:
-                        replay.apply(fleet, op, args)
-                    except Exception as exc:
-                        raise ReplayFailed(f"map {map_id!r}: operation {i + 1} ({op}) does "
-                                           f"not replay: {type(exc).__name__}: {exc}") from exc
-            except ReplayFailed:
-                raise
             except Exception as exc:
                 raise ReplayFailed(f"map {map_id!r} cannot be rebuilt: "
                                    f"{type(exc).__name__}: {exc}") from exc
+            for i, (op, args) in enumerate(ops):
+                try:
+                    replay.apply(fleet, op, args)
+                except Exception as exc:
+                    raise ReplayFailed(f"map {map_id!r}: operation {i + 1} ({op}) does "
+                                       f"not replay: {type(exc).__name__}: {exc}") from exc
             self.cache.pin(fleet.map, fleet.profile, fleet.stations)
             fleet.journal = self.store
             self.store.attach(map_id, partial(replay.capture, fleet))

@@ -22,6 +22,7 @@ from app.core.journal import (
     SNAPSHOT_FORMAT,
     FleetState,
     Journal,
+    MapSpec,
     map_from_spec,
     map_spec,
     route_from_record,
@@ -30,7 +31,7 @@ from app.core.planner import PlannedRoute
 from app.core.reservations import ReservationTable
 from app.core.search_stats import PlanningBudget
 
-__all__ = ["apply", "capture", "restore"]
+__all__ = ["apply", "capture", "new_fleet", "restore"]
 
 
 def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
@@ -89,12 +90,19 @@ def capture(fleet: Fleet) -> FleetState:
             fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending))
 
 
+def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
+              clock: Callable[[], float], journal: Journal = NO_JOURNAL) -> Fleet:
+    """An empty fleet on the map a spec describes (its `map.add`, or a snapshot's)."""
+    wmap, profile, execution, stations = map_from_spec(spec)
+    return Fleet(spec["id"], wmap, profile, cache, budget, max_agvs, clock,
+                 execution=execution, stations=stations, journal=journal)
+
+
 def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
             clock: Callable[[], float], journal: Journal = NO_JOURNAL) -> Fleet:
     """A fleet with the state `capture` took (its map built anew from the spec)."""
-    wmap, profile, execution, stations = map_from_spec(state.spec)
-    fleet = Fleet(state.spec["id"], wmap, profile, cache, budget, max_agvs, clock,
-                  execution=execution, stations=stations, journal=journal)
+    fleet = new_fleet(state.spec, cache, budget, max_agvs, clock, journal)
+    wmap = fleet.map
     fleet.table = ReservationTable.restored(fleet.table.clearance, state.windows,
                                             state.next_window_id)
     fleet.routes.update(state.routes)
