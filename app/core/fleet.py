@@ -469,28 +469,26 @@ class Fleet:
         """The AGV's clock reads `at_time` (it says nothing of where it is): the map's
         clock moves; on timetable maps the AGV's windows that ended by then are freed (v1).
         """
+        at_time = float(at_time)
         with self._lock:
-            report = self._time_report(self._route_of(agv_id), float(at_time))
-            self._record("report_time", agv=agv_id, time=float(at_time))
-            return report
-
-    def _time_report(self, route: Route, at_time: float) -> Report:
-        self._advance_clock(at_time)
-        released = 0
-        if not self.confirmed:
-            ends = [w for w in self.table.holder_windows(route.agv_id)
-                    if _of_a_route(w) and w.end <= at_time + TIME_EPS]
-            for w in ends:
-                self.table.remove(w.id)
-            released = len(ends)
-            reached = next((i for i, s in enumerate(route.steps)
-                            if s.dtime is None or s.dtime + self.profile.clearance
-                            > at_time + TIME_EPS), len(route.steps) - 1)
-            route.reported = max(route.reported, reached)
-        self.events.append("progress", {"agv_id": route.agv_id, "time": at_time,
-                                        "released": released})
-        self.dispatch.release_all()
-        return Report(route.agv_id, None, at_time, 0.0, released, [], route.snapshot())
+            route = self._route_of(agv_id)
+            self._advance_clock(at_time)
+            released = 0
+            if not self.confirmed:
+                ends = [w for w in self.table.holder_windows(agv_id)
+                        if _of_a_route(w) and w.end <= at_time + TIME_EPS]
+                for w in ends:
+                    self.table.remove(w.id)
+                released = len(ends)
+                reached = next((i for i, s in enumerate(route.steps)
+                                if s.dtime is None or s.dtime + self.profile.clearance
+                                > at_time + TIME_EPS), len(route.steps) - 1)
+                route.reported = max(route.reported, reached)
+            self.events.append("progress", {"agv_id": agv_id, "time": at_time,
+                                            "released": released})
+            self.dispatch.release_all()
+            self._record("report_time", agv=agv_id, time=at_time)
+            return Report(agv_id, None, at_time, 0.0, released, [], route.snapshot())
 
     def _free_passed(self, route: Route) -> int:
         """Free the route's windows its last report proves passed, and any windows of the
@@ -770,7 +768,6 @@ class Fleet:
             count = self.table.prune(before)
             self._record("prune", before=before)
             return count
-
 
     # -- durability: every change is recorded (journal.py; replay.py plays it back) --------
     def _record(self, op: str, **args: Any) -> None:
