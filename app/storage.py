@@ -140,8 +140,10 @@ class SqliteStore:
 
     # -- start ------------------------------------------------------------------------------
     def load(self) -> list[MapRecord]:
-        """Every map in the file, in the order they were first recorded."""
-        return self._loaded
+        """Every map in the file, in the order they were first recorded (handed over once:
+        the store keeps no copy of the state it read)."""
+        loaded, self._loaded = self._loaded, []
+        return loaded
 
     def _read(self) -> list[MapRecord]:
         try:

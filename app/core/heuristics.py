@@ -361,10 +361,8 @@ class HeuristicCache:
             return
         graph = None if _native() else _ExactGraph(wmap, profile)
         built: list[tuple[tuple[int, VehicleProfile, str, int], HeuristicTable]] = []
-        size = 0
         for i, target in enumerate(targets):
             table = build_table(wmap, profile, "exact", target, graph)
-            size += table.nbytes
             if i == 0 and table.nbytes * len(targets) + self._pinned_bytes > self.max_bytes:
                 raise InvalidMap(
                     f"the exact tables of {len(targets)} stations would take about "
