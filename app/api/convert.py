@@ -6,12 +6,14 @@ import math
 from typing import Any
 
 from app.core import Fleet, IdleAgv, Route, VehicleProfile
+from app.core.closures import Closure
 from app.core.dispatch import Wait
 from app.core.reservations import NodeWindow
 from app.schemas import (
     AgvPublic,
     ArcPublic,
     BlockedPublic,
+    ClosurePublic,
     MapPublic,
     NodePublic,
     PlanStatsPublic,
@@ -24,6 +26,7 @@ from app.schemas import (
 
 __all__ = [
     "agv_public",
+    "closure_public",
     "map_public",
     "reservation_public",
     "route_public",
@@ -118,6 +121,17 @@ def route_public(fleet: Fleet, route: Route) -> RoutePublic:
 
 def wait_public(fleet: Fleet, wait: Wait) -> WaitPublic:
     return WaitPublic.model_validate(wait.public(fleet.map))
+
+
+def closure_public(fleet: Fleet, closure: Closure) -> ClosurePublic:
+    ids = fleet.map.node_ids
+    return ClosurePublic(
+        id=closure.id, nodes=[ids[n] for n in closure.nodes],
+        lanes=[[ids[p.ends[0]], ids[p.ends[1]]] for p in closure.lanes],
+        start=closure.start, end=_time(closure.end), reason=closure.reason,
+        state="pending" if closure.state == "pending" else "active",
+        waiting_for=[wait_public(fleet, w) for w in closure.waiting_for],
+        affected=closure.affected, replanned=closure.replanned)
 
 
 def reservation_public(fleet: Fleet, window: NodeWindow) -> ReservationPublic:

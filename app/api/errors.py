@@ -79,6 +79,9 @@ _TYPES = [
     ProblemType("agv-bound", 409, "AGV bound elsewhere",
                 "The AGV holds a route or stands idle: its next route must start where "
                 "and when it is bound; `detail` says where and from when."),
+    ProblemType("closure-refused", 409, "Closure refused",
+                "A closure with `replan`: some affected routes cannot be re-planned around "
+                "it (`agv_ids` names them, `detail` says why); nothing changed."),
     ProblemType("limit-reached", 409, "Limit reached",
                 "A configured limit (maps, AGVs per map) is reached; `detail` names it."),
     ProblemType("payload-too-large", 413, "Request body too large",
@@ -156,6 +159,7 @@ _CORE: list[tuple[type[core.CoreError], str]] = [
     (core.NoRoute, "no-route"),
     (core.RouteRejected, "route-rejected"),
     (core.AgvBound, "agv-bound"),
+    (core.ClosureRefused, "closure-refused"),
     (core.Conflict, "conflict"),
     (core.LimitReached, "limit-reached"),
     (core.PlanningBudgetExceeded, "planning-budget-exceeded"),
@@ -182,6 +186,8 @@ def core_problem(exc: core.CoreError) -> ApiProblem:
     if isinstance(exc, core.PlanningBudgetExceeded):
         extra = {"expanded": exc.expanded, "elapsed_ms": round(exc.elapsed_ms, 3)}
         headers["Retry-After"] = "1"
+    if isinstance(exc, core.ClosureRefused):
+        extra = {"agv_ids": exc.agv_ids}
     return ApiProblem(slug, detail, headers=headers, **extra)
 
 

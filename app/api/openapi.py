@@ -23,6 +23,8 @@ TAGS = [
     {"name": "agvs", "description": "AGVs standing idle, progress along routes, removal."},
     {"name": "execution", "description": "The map's clock (reports and heartbeats): release "
      "and re-timing when the fleet runs off its timetable (planning-model §7)."},
+    {"name": "closures", "description": "Closed nodes and lanes (a spill, maintenance): "
+     "nothing plans through them; routes that meet them wait or re-plan."},
     {"name": "events", "description": "A live Server-Sent Events stream of every change."},
     {"name": "operations", "description": "Health, readiness, metrics, problem types."},
     {"name": "web", "description": "The web view."},

@@ -19,6 +19,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, replace
 
+from app.core.closures import CLOSED_DIRECTION, Closure, LanePart, order_part, traversals
 from app.core.conflicts import TIME_EPS
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, backfill, retime_steps
@@ -39,6 +40,7 @@ class Wait:
     lane: tuple[int, int] | None
     agv_id: str | None
     hold_id: str | None
+    closure_id: str | None = None
 
     def public(self, wmap: WarehouseMap) -> dict[str, object]:
         out: dict[str, object] = {}
@@ -50,6 +52,8 @@ class Wait:
             out["agv_id"] = self.agv_id
         if self.hold_id is not None:
             out["hold_id"] = self.hold_id
+        if self.closure_id is not None:
+            out["closure_id"] = self.closure_id
         return out
 
 
@@ -63,8 +67,8 @@ def _ordered(a: NodeWindow, b: NodeWindow) -> bool:
     when added, never by their current times (a re-timing may move a window past the next
     one before it pushes that one on) — except that an idle AGV standing on the node while
     the other window is open comes first, wherever it was added: it is there."""
-    if a.holder == b.holder:
-        return False
+    if a.holder == b.holder or a.kind == b.kind == "closure":
+        return False  # two closures of a node both close it: neither waits for the other
     if a.kind == "idle" and a.start < b.end - TIME_EPS:
         return True
     if b.kind == "idle" and b.start < a.end - TIME_EPS:
@@ -75,6 +79,8 @@ def _ordered(a: NodeWindow, b: NodeWindow) -> bool:
 def _wait_for(window: NodeWindow) -> Wait:
     if window.kind == "hold":
         return Wait(window.node, None, None, window.id)
+    if window.kind == "closure":
+        return Wait(window.node, None, None, None, window.holder)
     return Wait(window.node, None, window.holder, None)
 
 
@@ -90,6 +96,9 @@ class Dispatcher:
         self.clock = clock  # the map's clock (latest reported time)
         #: Every direct hold by id (the fleet adds them): whether it is still pending.
         self.hold_pending: dict[str, bool] = {}
+        #: The map's closures by id (the fleet's), and whether each is still pending.
+        self.closures: dict[str, Closure] = {}
+        self.closure_pending: dict[str, bool] = {}
 
     # -- the order at one node --------------------------------------------------------------
     def before(self, window: NodeWindow) -> list[NodeWindow]:
@@ -110,7 +119,8 @@ class Dispatcher:
         """Traversals of the lane the other way that started before this one."""
         assert lane.order is not None
         return [w for w in self.table.lane_windows_from(lane.lane, -INF, lane.holder)
-                if w.direction != lane.direction and _order(w) < lane.order]
+                if w.direction not in (lane.direction, CLOSED_DIRECTION)
+                and _order(w) < lane.order]
 
     # -- windows of a route -----------------------------------------------------------------
     def node_window(self, route: Route, k: int) -> NodeWindow | None:
@@ -170,7 +180,64 @@ class Dispatcher:
             arc = self.map.arcs[lane.arc]
             out += [Wait(None, (arc.tail, arc.head), b.holder, None)
                     for b in self.lanes_before(lane)]
+        out += [Wait(None, part.ends, None, None, c.id)
+                for c, part in self.lane_closures_before(route, k)]
         return out
+
+    # -- closures ---------------------------------------------------------------------------
+    def lane_closures_before(self, route: Route, k: int) -> list[tuple[Closure, LanePart]]:
+        """The unpassed lane parts of closures ordered before the route's arc into step k
+        (closures.py: a part keeps the traversals before it; every other comes after)."""
+        arc = route.steps[k].arc_in if self.closures and k >= 1 else None
+        if arc is None:
+            return []
+        lane = self.map.arcs[arc].lane
+        clock = self.clock()
+        return [(c, part) for c in self.closures.values() if not c.passed(clock)
+                for part in c.lanes
+                if part.lane == lane and (route.agv_id, route.order_id, k) not in part.before]
+
+    def closure_waits(self, closure: Closure) -> list[Wait]:
+        """What a closure's parts wait for: the unpassed windows (traversals) before them;
+        empty once it is in force."""
+        out: list[Wait] = []
+        for window_id in closure.nodes.values():
+            w = self.table.get(window_id)
+            if isinstance(w, NodeWindow):
+                out += [_wait_for(b) for b in self.before(w) if not self.passed(b)]
+        for part in closure.lanes:
+            for agv, order_id, k in sorted(part.before):
+                route = self.routes.get(agv)
+                if route is not None and route.order_id == order_id and \
+                        route.reported < k < len(route.steps):
+                    out.append(Wait(None, part.ends, agv, None))
+        return out
+
+    def order_lane_parts(self, route: Route, from_step: int = 0) -> None:
+        """Place the route's traversals (from `from_step` on) in the order of every lane
+        part of a closure on their lanes."""
+        for closure in self.closures.values():
+            for part in closure.lanes:
+                w = self.table.get(part.window_id)
+                start = closure.start if w is None else w.start
+                order_part(part, route, traversals(self.map, route, part.lane), start,
+                           from_step)
+
+    def settle_lanes(self, closure: Closure) -> None:
+        """A lane part holds from when the traversals before it have arrived (as a pending
+        node part starts when the windows before it are passed)."""
+        for part in closure.lanes:
+            w = self.table.get(part.window_id)
+            if w is None:
+                continue  # pruned
+            bound = -INF
+            for agv, order_id, k in part.before:
+                route = self.routes.get(agv)
+                if route is not None and route.order_id == order_id and \
+                        route.reported < k < len(route.steps):
+                    bound = max(bound, route.steps[k].atime)
+            if w.start + TIME_EPS < bound:
+                self.table.update(w.id, start=min(bound, w.end))
 
     def hold_waits(self, hold: NodeWindow) -> list[Wait]:
         """What a hold waits for before it comes into force: the unpassed windows before it
@@ -193,6 +260,13 @@ class Dispatcher:
             self.hold_pending[hold_id] = pending
             if was and not pending:
                 self.events.append("hold.active", replace(w))
+        for closure_id, closure in self.closures.items():
+            self.settle_lanes(closure)
+            pending = bool(self.closure_waits(closure))
+            was = self.closure_pending.get(closure_id, pending)
+            self.closure_pending[closure_id] = pending
+            if was and not pending:
+                self.events.append("closure.active", closure.copy())
 
     # -- re-timing ----------------------------------------------------------------------------
     def bounds(self, route: Route) -> tuple[StepBounds, dict[int, Wait]]:
@@ -212,6 +286,10 @@ class Dispatcher:
                 for lb in self.lanes_before(lane):
                     if lb.end > lane_after.get(k, -INF):
                         lane_after[k] = lb.end
+            for c, part in self.lane_closures_before(route, k):
+                if c.end > lane_after.get(k, -INF):
+                    lane_after[k] = c.end
+                    by[k] = Wait(None, part.ends, None, None, c.id)
         leave_after: dict[int, float] = {}
         if route.delay is not None and route.delay[0] >= route.reported:
             leave_after[route.delay[0]] = route.delay[1]
@@ -335,13 +413,20 @@ class Dispatcher:
             for nxt in self.after(w):
                 if nxt.kind == "route":
                     out.append(nxt.holder)
-                elif nxt.kind == "hold":
-                    bound = max((b.hi for b in self.before(nxt) if not self.passed(b)),
-                                default=-INF)
-                    # Behind a window with no end (a breakdown) it has no known start:
-                    # it stays where it is, pending, until that window gets times again.
-                    if nxt.start + TIME_EPS < bound < INF:
-                        length = nxt.end - nxt.start
-                        self.table.update(nxt.id, start=bound, end=bound + length)
-                        stack.append(nxt)
+                elif nxt.kind in ("hold", "closure") and self.settle(nxt):
+                    stack.append(nxt)
         return out
+
+    def settle(self, window: NodeWindow) -> bool:
+        """A pending hold or closure part starts once the windows before it are passed:
+        move it there (a hold keeps its length, a closure its end); whether it moved.
+        Behind a window with no end (a breakdown) it has no known start: it stays where
+        it is, pending, until that window gets times again."""
+        bound = max((b.hi for b in self.before(window) if not self.passed(b)), default=-INF)
+        if not window.start + TIME_EPS < bound < INF:
+            return False
+        if window.kind == "hold":
+            self.table.update(window.id, start=bound, end=bound + window.end - window.start)
+        else:
+            self.table.update(window.id, start=min(bound, window.end))
+        return True

@@ -11,7 +11,8 @@ The API layer maps each one to an HTTP problem type; the core never knows about 
     ├── Conflict              the request collides with what is already held
     │   ├── NoRoute           no conflict-free route exists (nothing committed)
     │   ├── RouteRejected     a planned route failed validation (the `paper` algorithm)
-    │   └── AgvBound          the AGV is bound elsewhere (its route or idle node)
+    │   ├── AgvBound          the AGV is bound elsewhere (its route or idle node)
+    │   └── ClosureRefused    a closure's affected routes cannot all be re-planned
     ├── LimitReached          a configured limit (maps, AGVs) is reached
     └── PlanningBudgetExceeded  the search ran out of its budget (nothing committed)
 """
@@ -22,6 +23,7 @@ import math
 
 __all__ = [
     "AgvBound",
+    "ClosureRefused",
     "Conflict",
     "CoreError",
     "InvalidMap",
@@ -83,6 +85,15 @@ class RouteRejected(Conflict):
 
 class AgvBound(Conflict):
     """The AGV is bound to a node (its route's goal or its idle node) and cannot start elsewhere."""
+
+
+class ClosureRefused(Conflict):
+    """A closure with `replan`: some affected routes cannot be re-planned around it
+    (`agv_ids`); nothing changed."""
+
+    def __init__(self, detail: str, agv_ids: list[str]) -> None:
+        super().__init__(detail)
+        self.agv_ids = agv_ids
 
 
 class LimitReached(CoreError):

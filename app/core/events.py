@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import threading
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 __all__ = ["Event", "EventLog"]
@@ -25,6 +26,8 @@ class EventLog:
         self._next = 1
         self._lock = threading.Lock()
         self._listeners: list[Callable[[Event], None]] = []
+        #: Events of a change still being made (`held`): nobody sees them yet.
+        self._held: list[Event] | None = None
 
     @property
     def last_id(self) -> int:
@@ -50,11 +53,37 @@ class EventLog:
         with self._lock:
             event = Event(self._next, type_, data)
             self._next += 1
+            if self._held is not None:
+                self._held.append(event)
+                return event
             self._events.append(event)
             listeners = list(self._listeners)
         for listener in listeners:
             listener(event)
         return event
+
+    @contextmanager
+    def held(self) -> Iterator[None]:
+        """Hold back the events appended inside: they are published when the block ends,
+        and dropped (their ids given back) if it raises — a change that fails and is
+        rolled back announced nothing. Not nested; the caller's lock keeps others out."""
+        with self._lock:
+            first = self._next
+            self._held = []
+        try:
+            yield
+        except BaseException:
+            with self._lock:
+                self._held = None
+                self._next = first
+            raise
+        with self._lock:
+            held, self._held = self._held, None
+            self._events.extend(held)
+            listeners = list(self._listeners)
+        for event in held:
+            for listener in listeners:
+                listener(event)
 
     def since(self, last_id: int) -> list[Event] | None:
         """Events after `last_id`, or None if some of them are no longer kept."""

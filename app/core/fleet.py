@@ -9,15 +9,17 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, TypeVar
 
 from app.core import engine
+from app.core.closures import Closure
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
 from app.core.environment import PlanRequest
 from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound, format_span
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
+from app.core.fleet_closures import FleetClosures
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.journal import NO_JOURNAL, Journal, route_record
@@ -28,6 +30,8 @@ from app.core.route import Route, Step
 from app.core.search_stats import PlanningBudget
 
 __all__ = ["OPTIMISTIC_TRIES", "UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
+
+_V = TypeVar("_V")
 
 #: Searches outside the map's lock before one runs under it.
 OPTIMISTIC_TRIES = 3
@@ -75,8 +79,26 @@ class Report:
     route: Route
 
 
-class Fleet:
-    """All the AGVs of one map. Methods take node ids as the client gives them."""
+@dataclass(slots=True)
+class _Saved:
+    """The fleet's state before a change that may have to be rolled back (`_save`)."""
+
+    windows: list[NodeWindow | LaneWindow]
+    next_id: int
+    #: Each route object with a copy of its contents (rolled back in place: whoever
+    #: holds the object sees it as it was).
+    routes: dict[str, tuple[Route, Route]]
+    idle: dict[str, IdleAgv]
+    closures: dict[str, Closure]
+    next_closure: int
+    hold_pending: dict[str, bool]
+    closure_pending: dict[str, bool]
+    retimings: int
+
+
+class Fleet(FleetClosures):
+    """All the AGVs of one map. Methods take node ids as the client gives them (closures:
+    fleet_closures.py)."""
 
     def __init__(
         self,
@@ -105,6 +127,8 @@ class Fleet:
         self.table = ReservationTable(self.execution.planning_clearance(wmap))
         self.routes: dict[str, Route] = {}
         self.idle: dict[str, IdleAgv] = {}
+        self.closures: dict[str, Closure] = {}
+        self.next_closure = 0  # closures made so far (their ids: c-1, c-2, ...)
         #: The map's clock: the latest time a report or heartbeat carried (never goes back).
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
@@ -117,6 +141,7 @@ class Fleet:
         self._version = 0
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
+        self.dispatch.closures = self.closures
 
     @property
     def confirmed(self) -> bool:
@@ -141,8 +166,11 @@ class Fleet:
         t0 = self.clock() if start_time is None else float(start_time)
         if replan:
             with self._lock:
-                return self._replan(agv_id, s, g, start_heading, algorithm, heuristic,
-                                    dry_run).snapshot()
+                route, record = self._replan(agv_id, s, g, start_heading, algorithm,
+                                             heuristic, dry_run)
+                if record is not None:
+                    self._record("route.replan", agv=agv_id, route=record)
+                return route.snapshot()
         # The compiled search plans outside the lock, against the table as it is then
         # (its window arrays cannot change under it), and commits only if nothing changed
         # meanwhile; else it plans again, the last time under the lock: a stream of
@@ -257,6 +285,7 @@ class Fleet:
         self.idle.pop(agv, None)
         self._place(route, planned.nodes, planned.lanes, from_step=0)
         self.routes[agv] = route
+        self.dispatch.order_lane_parts(route)
         self.dispatch.release(route)  # the committed route says how far it is released
         route.order_id = f"{agv}-{self.events.last_id + 1}"  # the id of its commit event
         self.events.append("route.committed", route.snapshot())
@@ -264,9 +293,10 @@ class Fleet:
 
     def _replan(self, agv_id: str, start: int, goal: int,
                 start_heading: str | float | _Unset | None, algorithm: str, heuristic: str,
-                dry_run: bool) -> Route:
+                dry_run: bool) -> tuple[Route, dict[str, Any] | None]:
         """The route in progress keeps its released steps; the rest is planned anew from
-        the last released one, where the AGV now stops."""
+        the last released one, where the AGV now stops. Returns the route and (unless a
+        dry run) the journal's record of it, which the caller records."""
         old = self.routes.get(agv_id)
         if old is None:
             raise NotFound(f"AGV {agv_id!r} has no route on map {self.map_id!r} to re-plan")
@@ -297,11 +327,29 @@ class Fleet:
                       held_from=old.held_from, reported=old.reported,
                       released_until=old.released_until, delay=old.delay,
                       order_updates=list(old.order_updates), order_id=old.order_id)
-        if not dry_run:
-            record = route_record(route)  # as planned: commit may re-time it
-            self._commit_replan(old, route)
-            self._record("route.replan", agv=agv_id, route=record)
-        return route
+        if dry_run:
+            return route, None
+        record = route_record(route)  # as planned: commit may re-time it
+        self._commit_replan(old, route)
+        return route, record
+
+    def _replan_route(self, agv_id: str) -> tuple[Route, dict[str, Any]]:
+        """Re-plan the AGV's route to its goal from its last released step (a closure)."""
+        old = self._route_of(agv_id)
+        route, record = self._replan(agv_id, old.steps[old.released_until].node, old.goal,
+                                     UNSET, "sipp", "exact", dry_run=False)
+        assert record is not None
+        return route, record
+
+    def _recommit_replan(self, new: Route) -> None:
+        """Commit a re-planned route as it was answered (a replay): the route in progress
+        keeps what is its own (start, reports, release, VDA order)."""
+        old = self._route_of(new.agv_id)
+        self._commit_replan(old, replace(
+            new, start_time=old.start_time, start_heading=old.start_heading,
+            held_from=old.held_from, reported=old.reported,
+            released_until=old.released_until, delay=old.delay,
+            order_updates=list(old.order_updates), order_id=old.order_id))
 
     def _commit_replan(self, old: Route, route: Route) -> None:
         agv_id = route.agv_id
@@ -312,6 +360,7 @@ class Fleet:
         # the old route's, already held).
         self._place(route, *self.execution.windows(self.map, route), from_step=old.reported)
         self.routes[agv_id] = route
+        self.dispatch.order_lane_parts(route, from_step=old.released_until + 1)
         self.dispatch.release(route)
         self.events.append("route.committed", route.snapshot())
         retimed = self.dispatch.propagate([agv_id])
@@ -769,11 +818,46 @@ class Fleet:
             self._record("prune", before=before)
             return count
 
+    # -- all or nothing ---------------------------------------------------------------------
+    def _save(self) -> _Saved:
+        """The state a change that may fail half-way goes back to (`_roll_back`)."""
+        windows, next_id = self.table.export()
+        return _Saved(windows, next_id,
+                      {a: (r, r.snapshot()) for a, r in self.routes.items()},
+                      {a: replace(i) for a, i in self.idle.items()},
+                      {i: c.copy() for i, c in self.closures.items()}, self.next_closure,
+                      dict(self.dispatch.hold_pending), dict(self.dispatch.closure_pending),
+                      self.retimings)
+
+    def _roll_back(self, saved: object) -> None:
+        assert isinstance(saved, _Saved)
+        # A search planning outside the lock saw the change half-made: it must not commit.
+        self._version += 1
+        self.table = ReservationTable.restored(self.table.clearance, saved.windows,
+                                               saved.next_id)
+        # The same dicts (the dispatcher holds them), refilled.
+        for route, kept in saved.routes.values():
+            for name in Route.__slots__:
+                setattr(route, name, getattr(kept, name))
+        _refill(self.routes, {a: route for a, (route, _) in saved.routes.items()})
+        _refill(self.idle, saved.idle)
+        _refill(self.closures, saved.closures)
+        _refill(self.dispatch.hold_pending, saved.hold_pending)
+        _refill(self.dispatch.closure_pending, saved.closure_pending)
+        self.dispatch.table = self.table
+        self.next_closure = saved.next_closure
+        self.retimings = saved.retimings
+
     # -- durability: every change is recorded (journal.py; replay.py plays it back) --------
     def _record(self, op: str, **args: Any) -> None:
         """Every change ends here (under the lock): it is counted, then recorded."""
         self._version += 1
         self.journal.record(self.map_id, op, args)
+
+
+def _refill(live: dict[str, _V], kept: dict[str, _V]) -> None:
+    live.clear()
+    live.update(kept)
 
 
 def _of_a_route(window: NodeWindow | LaneWindow) -> bool:

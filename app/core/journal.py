@@ -42,7 +42,7 @@ __all__ = [
 
 #: Bumped whenever a snapshot's classes change shape: a store refuses snapshots of another
 #: format rather than misread them.
-SNAPSHOT_FORMAT = 1
+SNAPSHOT_FORMAT = 2
 
 
 class Journal(Protocol):
@@ -159,4 +159,7 @@ class FleetState:
     events: list[Event]
     next_event_id: int
     hold_pending: dict[str, bool]
+    closures: dict[str, Any]  # closure id -> closures.Closure
+    closure_pending: dict[str, bool]
+    next_closure: int
 

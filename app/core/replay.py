@@ -43,13 +43,7 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
             fleet._commit(PlannedRoute(route, *fleet.execution.windows(fleet.map, route)))
     elif op == "route.replan":
         with fleet._lock:
-            old = fleet._route_of(a["agv"])
-            new = route_from_record(a["agv"], a["route"])
-            fleet._commit_replan(old, replace(
-                new, start_time=old.start_time, start_heading=old.start_heading,
-                held_from=old.held_from, reported=old.reported,
-                released_until=old.released_until, delay=old.delay,
-                order_updates=list(old.order_updates), order_id=old.order_id))
+            fleet._recommit_replan(route_from_record(a["agv"], a["route"]))
     elif op == "route.release":
         fleet.release_route(a["agv"])
     elif op == "report":
@@ -68,6 +62,12 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
         fleet.add_hold(a["holder"], a["node"], a["start"], a["end"])
     elif op == "hold.remove":
         fleet.remove_hold(a["id"])
+    elif op == "closure.add":
+        fleet.add_closure(a["nodes"], [tuple(lane) for lane in a["lanes"]], a["start"],
+                          a["end"], a["reason"], replanned=[
+                              route_from_record(agv, r) for agv, r in a["replanned"]])
+    elif op == "closure.remove":
+        fleet.remove_closure(a["id"])
     elif op == "order.sent":
         fleet.order_update(a["agv"], a["after"])
     elif op == "prune":
@@ -87,7 +87,9 @@ def capture(fleet: Fleet) -> FleetState:
             windows, next_id,
             {agv: r.snapshot() for agv, r in fleet.routes.items()},
             {agv: replace(i) for agv, i in fleet.idle.items()},
-            fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending))
+            fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending),
+            {i: c.copy() for i, c in fleet.closures.items()},
+            dict(fleet.dispatch.closure_pending), fleet.next_closure)
 
 
 def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
@@ -112,4 +114,8 @@ def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, ma
     fleet.dispatch = Dispatcher(wmap, fleet.execution, fleet.table, fleet.routes,
                                 fleet.events, lambda: fleet.map_time)
     fleet.dispatch.hold_pending.update(state.hold_pending)
+    fleet.closures.update(state.closures)
+    fleet.dispatch.closures = fleet.closures
+    fleet.dispatch.closure_pending.update(state.closure_pending)
+    fleet.next_closure = state.next_closure
     return fleet

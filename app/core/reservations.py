@@ -3,7 +3,7 @@
 Node windows are kept per node, lane windows per lane, each in a list sorted by start, so
 that a lookup is a bisection. Safe intervals of a node (the times a vehicle may be there)
 are derived from its windows and cached until they change. Every window has an id, a kind
-(`route`, `idle`, `hold`) and a holder (the AGV or the client that placed the hold).
+(`route`, `idle`, `hold`, `closure`) and a holder (the AGV or the client that placed the hold).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ INF = math.inf
 @dataclass(slots=True)
 class NodeWindow:
     id: str
-    kind: str  # "route" | "idle" | "hold"
+    kind: str  # "route" | "idle" | "hold" | "closure"
     holder: str
     node: int
     start: float  # -inf: since always
@@ -170,6 +170,21 @@ class ReservationTable:
             self._lane_longest[window.lane] = max(longest, window.end - window.start)
             if self.native is not None:
                 self.native.add_lane(window)
+
+    def order_after(self, node: int, after: float) -> float:
+        """A place in the node's passing order just after `after` (an order number, or
+        −∞: first) and before the next window's: for a window that does not go where its
+        start falls (a closure part goes after what it waits for)."""
+        bucket = self._nodes.get(node, ())
+        orders = sorted(_order_key(w) for w in bucket)
+        following = [o for o in orders if o > after]
+        hi = following[0] if following else INF
+        order = _between(after, hi)
+        if order is None:  # no float left between them: number the order again
+            for n, w in enumerate(sorted(bucket, key=_order_key)):
+                w.order = float(n)
+            return self.order_after(node, float(sum(o <= after for o in orders)) - 1.0)
+        return order
 
     def remove(self, window_id: str) -> NodeWindow | LaneWindow:
         window = self._by_id.pop(window_id)

@@ -13,6 +13,7 @@ from app.schemas.agvs import (
     ProgressCreate,
     ProgressPublic,
 )
+from app.schemas.closures import ClosureCreate, ClosureList, ClosurePublic
 from app.schemas.events import AgvRemovedData, ResetData
 from app.schemas.health import HealthPublic, ProblemTypePublic, ReadyPublic
 from app.schemas.maps import (
@@ -56,6 +57,9 @@ __all__ = [
     "BlockedPublic",
     "ClockCreate",
     "ClockPublic",
+    "ClosureCreate",
+    "ClosureList",
+    "ClosurePublic",
     "DelayCreate",
     "FieldError",
     "GridCreate",

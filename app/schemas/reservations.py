@@ -41,7 +41,8 @@ class ReservationPublic(BaseModel):
     )
 
     id: str
-    kind: Literal["route", "idle", "hold"]
+    kind: Literal["route", "idle", "hold", "closure"] = Field(
+        description="`closure`: a closed node (its holder, `agv_id`, is the closure's id).")
     node: NodeId
     agv_id: str = Field(description="The holder.")
     atime: float | None = Field(description="Routes only: the vehicle's arrival.")

@@ -31,6 +31,7 @@ def everything(c: TestClient) -> dict[str, Any]:
             "reservations": c.get(f"{base}/reservations").json(),
             "agvs": c.get(f"{base}/agvs").json(),
             "clock": c.get(f"{base}/clock").json(),
+            "closures": c.get(f"{base}/closures").json(),
         }
     return out
 
@@ -70,6 +71,15 @@ def busy(c: TestClient) -> None:
     assert c.post("/v1/maps/line/agvs/X/delay", json={"until": 9.0}).status_code == 200
     assert c.get("/v1/maps/line/routes/Y/order").status_code == 200
     assert c.post("/v1/maps/line/clock", json={"time": 3.0}).status_code == 200
+    # Closures: one re-planning what it meets, one reopened, one pending on a lane.
+    r = c.post("/v1/maps/hall-a/closures", json={"nodes": [50], "start": 0.0,
+                                                 "replan": True})
+    assert r.status_code == 201, r.text
+    assert c.post("/v1/maps/hall-a/closures", json={"nodes": [44], "start": 0.0,
+                                                    "end": 500.0}).status_code == 201
+    assert c.delete("/v1/maps/hall-a/closures/c-2").status_code == 204
+    assert c.post("/v1/maps/line/closures", json={"lanes": [[10, 11]], "start": 0.0}
+                  ).status_code == 201
 
 
 @pytest.mark.parametrize("compact_ops", [5000, 3])

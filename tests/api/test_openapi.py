@@ -91,6 +91,7 @@ def test_every_operation_is_documented(doc: dict[str, Any]) -> None:
         "delete_hold", "list_agvs", "get_agv", "set_agv_idle", "remove_agv",
         "report_progress", "report_delay", "get_clock", "advance_clock", "stream_events",
         "healthz", "readyz", "get_problem_type", "get_metrics",
+        "create_closure", "list_closures", "get_closure", "delete_closure",
         "web_page"}
 
 
@@ -110,6 +111,9 @@ def test_contract_paths_and_status_codes(doc: dict[str, Any]) -> None:
     assert {"200", "422"} <= codes(f"{m}/reservations", "get")
     assert {"201", "409"} <= codes(f"{m}/reservations", "post")
     assert {"204", "404", "409"} <= codes(f"{m}/reservations/{{reservation_id}}", "delete")
+    assert {"201", "409", "422"} <= codes(f"{m}/closures", "post")
+    assert {"200", "404"} <= codes(f"{m}/closures/{{closure_id}}", "get")
+    assert {"204", "404"} <= codes(f"{m}/closures/{{closure_id}}", "delete")
     assert {"200", "404", "422"} <= codes(f"{m}/agvs/{{agv_id}}/progress", "post")
     assert {"200", "409"} <= codes(f"{m}/agvs/{{agv_id}}", "put")
     assert {"204", "404"} <= codes(f"{m}/agvs/{{agv_id}}", "delete")

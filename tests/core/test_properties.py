@@ -281,7 +281,7 @@ def operations(draw: st.DrawFn, spec: MapSpec) -> tuple[Any, ...]:
                      st.sampled_from(spec.free), st.integers(1, spec.rows * spec.cols))
     kind = draw(st.sampled_from(
         ["plan"] * 6 + ["hold", "hold", "unhold", "idle", "progress", "progress", "release",
-                        "remove"]))
+                        "remove", "close", "reopen"]))
     agv = draw(st.sampled_from(AGVS))
     # "pick": act on an AGV that has a route (or is idle, for remove) if there is one.
     pick = draw(st.sampled_from([True] * 3 + [False]))
@@ -297,6 +297,15 @@ def operations(draw: st.DrawFn, spec: MapSpec) -> tuple[Any, ...]:
                 length)
     if kind == "unhold":
         return ("unhold", draw(st.integers(0, 3)))
+    if kind == "close":
+        # Nodes and lanes (any two neighbours: maybe no lane, InvalidRequest), for a span
+        # or open-ended, maybe re-planning what it meets.
+        lanes = [(n, n + 1) for n in spec.free] + [(n, n + spec.cols) for n in spec.free]
+        return ("close", draw(st.lists(node, max_size=2)),
+                draw(st.lists(st.sampled_from(lanes), max_size=2)), draw(quarters(0, 15)),
+                draw(st.one_of(quarters(0.25, 8), st.none())), draw(st.booleans()))
+    if kind == "reopen":
+        return ("reopen", draw(st.integers(0, 2)))
     if kind == "idle":
         return ("idle", agv, draw(node), draw(HEADINGS),
                 draw(st.one_of(st.none(), quarters(0, 12))))
@@ -342,6 +351,13 @@ def apply(fl: Fleet, op: tuple[Any, ...]) -> Route | None:
         holds = sorted((w.id for w in fl.table.node_windows() if w.kind == "hold"),
                        key=lambda i: int(i.split("-")[1]))
         fl.remove_hold(holds[op[1]] if op[1] < len(holds) else "r-999999")
+    elif kind == "close":
+        _, nodes, lanes, start, length, replan = op
+        fl.add_closure(nodes, lanes, start, None if length is None else start + length,
+                       "test", replan)
+    elif kind == "reopen":
+        ids = sorted(fl.closures, key=lambda i: int(i.split("-")[1]))
+        fl.remove_closure(ids[op[1] % len(ids)] if ids and op[1] else "c-999")
     elif kind == "idle":
         _, agv, n, h, since = op
         fl.set_idle(agv, n, h, since)

@@ -138,7 +138,8 @@ def table_conflicts(fl: Fleet) -> list[str]:
         by_node[w.node].append(w)
     for ws in by_node.values():
         for a, b in combinations(ws, 2):
-            if a.holder != b.holder and overlap(a.start, a.end, b.start, b.end):
+            if a.holder != b.holder and overlap(a.start, a.end, b.start, b.end) and not (
+                    a.kind == b.kind == "closure"):  # two closures of a node: both close it
                 found.append(f"node {fl.map.node_ids[a.node]}: {a} vs {b}")
     by_lane: dict[frozenset[int], list[tuple[int, int, Any]]] = defaultdict(list)
     for w in fl.table.lane_windows():
@@ -146,10 +147,29 @@ def table_conflicts(fl: Fleet) -> list[str]:
         by_lane[frozenset((arc.tail, arc.head))].append((arc.tail, arc.head, w))
     for ws in by_lane.values():
         for (u1, v1, a), (u2, v2, b) in combinations(ws, 2):
-            if a.holder == b.holder:
-                continue
+            if a.holder == b.holder or a.direction == b.direction == 0:
+                continue  # two closures of a lane (direction 0) both close it
             if (u1, v1) == (v2, u2) and overlap(a.start, a.end, b.start, b.end):
                 found.append(f"head-on: {a} vs {b}")
             if (u1, v1) == (u2, v2) and reversed_order(a.start, a.end, b.start, b.end):
                 found.append(f"overtaking: {a} vs {b}")
+    return found + closed_lane_conflicts(fl)
+
+
+def closed_lane_conflicts(fl: Fleet) -> list[str]:
+    """Traversals still to come that run a closed lane (a closure's lane window, direction
+    0) while it is closed, either way — confirmed maps have no lane windows of routes, so
+    this reads the routes' steps."""
+    found: list[str] = []
+    closed = [w for w in fl.table.lane_windows() if w.direction == 0]
+    for route in fl.routes.values():
+        last = len(route.steps) if route.blocked_from is None else route.blocked_from + 1
+        for k in range(route.reported + 1, last):
+            step, before = route.steps[k], route.steps[k - 1]
+            if step.arc_in is None or before.dtime is None:
+                continue
+            lane = fl.map.arcs[step.arc_in].lane
+            for w in closed:
+                if w.lane == lane and overlap(before.dtime, step.atime, w.start, w.end):
+                    found.append(f"{route.agv_id} step {k} runs closed lane {w}")
     return found

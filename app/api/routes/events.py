@@ -17,11 +17,12 @@ from fastapi import APIRouter, Header, Query
 from fastapi.encoders import jsonable_encoder
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
-from app.api.convert import agv_public, reservation_public, route_public
+from app.api.convert import agv_public, closure_public, reservation_public, route_public
 from app.api.deps import FleetDep, StateDep
 from app.api.openapi import problems
 from app.api.streams import EventStreams
 from app.core import Fleet, IdleAgv, Route
+from app.core.closures import Closure
 from app.core.events import Event
 from app.core.reservations import NodeWindow
 from app.schemas import ResetData
@@ -40,6 +41,7 @@ A `text/event-stream` of every change on the map, one event each:
 | `hold.added`, `hold.removed` | the reservation |
 | `agv.idle` | the AGV (as `GET …/agvs/{agv_id}`) |
 | `agv.removed` | `{"agv_id"}` |
+| `closure.added`, `closure.active`, `closure.removed` | the closure (as `GET …/closures/{id}`) |
 | `reset` | `{"last_event_id", "reason"}`: events were missed and are no longer kept; \
 refetch the state |
 
@@ -60,6 +62,8 @@ def event_payload(fleet: Fleet, event: Event) -> str:
         return route_public(fleet, data).model_dump_json(by_alias=True)
     if isinstance(data, NodeWindow):
         return reservation_public(fleet, data).model_dump_json(by_alias=True)
+    if isinstance(data, Closure):
+        return closure_public(fleet, data).model_dump_json(by_alias=True)
     if isinstance(data, IdleAgv):
         return agv_public(fleet, data).model_dump_json(by_alias=True)
     body = jsonable_encoder(data)
