@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from app.api.errors import ApiProblem
 from app.core import Fleet, IdleAgv, Route, VehicleProfile
 from app.core.closures import Closure
 from app.core.dispatch import Wait
@@ -20,6 +21,7 @@ from app.schemas import (
     ReservationPublic,
     RoutePublic,
     StepPublic,
+    VehicleCreate,
     VehiclePublic,
     WaitPublic,
 )
@@ -31,6 +33,7 @@ __all__ = [
     "reservation_public",
     "route_public",
     "routed_agv_public",
+    "vehicle_profile",
     "vehicle_public",
     "wait_public",
 ]
@@ -121,6 +124,17 @@ def route_public(fleet: Fleet, route: Route) -> RoutePublic:
 
 def wait_public(fleet: Fleet, wait: Wait) -> WaitPublic:
     return WaitPublic.model_validate(wait.public(fleet.map))
+
+
+def vehicle_profile(body: VehicleCreate | None) -> VehicleProfile | None:
+    """An AGV's own profile (mixed fleets) from a request; None if it gives none."""
+    if body is None:
+        return None
+    fields = body.model_dump()
+    if fields.pop("length") is not None:
+        raise ApiProblem("invalid-vehicle", "vehicle.length: an AGV's profile takes no "
+                         "length (a confirmed map's is the map's, or 2·speed·clearance)")
+    return VehicleProfile(**fields)
 
 
 def closure_public(fleet: Fleet, closure: Closure) -> ClosurePublic:

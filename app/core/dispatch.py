@@ -24,6 +24,7 @@ from app.core.conflicts import TIME_EPS
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, backfill, retime_steps
 from app.core.graph import WarehouseMap
+from app.core.kinematics import VehicleProfile
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route
 
@@ -94,11 +95,25 @@ class Dispatcher:
         self.routes = routes
         self.events = events
         self.clock = clock  # the map's clock (latest reported time)
+        #: Models of the vehicle profiles other than the map's (mixed fleets), by profile.
+        self.vehicle_models: dict[VehicleProfile, ExecutionModel] = {}
         #: Every direct hold by id (the fleet adds them): whether it is still pending.
         self.hold_pending: dict[str, bool] = {}
         #: The map's closures by id (the fleet's), and whether each is still pending.
         self.closures: dict[str, Closure] = {}
         self.closure_pending: dict[str, bool] = {}
+
+    def model_for(self, vehicle: VehicleProfile | None) -> ExecutionModel:
+        """The execution model that times a vehicle of this profile (None: the map's)."""
+        if vehicle is None or vehicle == self.model.profile:
+            return self.model
+        found = self.vehicle_models.get(vehicle)
+        if found is None:
+            found = self.vehicle_models[vehicle] = self.model.for_vehicle(vehicle)
+        return found
+
+    def model_of(self, route: Route) -> ExecutionModel:
+        return self.model_for(route.vehicle)
 
     # -- the order at one node --------------------------------------------------------------
     def before(self, window: NodeWindow) -> list[NodeWindow]:
@@ -142,8 +157,9 @@ class Dispatcher:
         steps = route.steps
         last = len(steps) - 1
         stops = [s.tnode for s in steps]
-        limit = min(last, route.reported + self.model.release_horizon)
-        while limit < last and not self.model.can_stop_at(self.map, steps, stops, limit):
+        model = self.model_of(route)
+        limit = min(last, route.reported + model.release_horizon)
+        while limit < last and not model.can_stop_at(self.map, steps, stops, limit):
             limit += 1  # the vehicle must be able to stop at its last released step
         # Confirmed maps reserve what they released, so it stays released; timetable maps
         # plan by the clock (v1) and may place a new window before a released step: there
@@ -303,10 +319,11 @@ class Dispatcher:
         bounds, by = self.bounds(route)
         r = route.reported
         arrival = route.steps[r].atime if report is None else report[0]
-        result = retime_steps(self.model, self.map, route.steps, route.start_heading,
+        model = self.model_of(route)
+        result = retime_steps(model, self.map, route.steps, route.start_heading,
                               route.start_window_begin, r, arrival, bounds)
         if report is not None:
-            result.steps = backfill(self.model, self.map, result.steps, route.start_heading,
+            result.steps = backfill(model, self.map, result.steps, route.start_heading,
                                     report[1], r)
         blocked_from = None if result.blocked is None else result.blocked[1]
         blocked_by: tuple[Wait, ...] = ()
@@ -331,7 +348,7 @@ class Dispatcher:
         return True
 
     def rewrite_windows(self, route: Route) -> None:
-        spans = self.model.spans(self.map, route.steps, route.start_window_begin)
+        spans = self.model_of(route).spans(self.map, route.steps, route.start_window_begin)
         for k, step in enumerate(route.steps):
             w = self.node_window(route, k)
             if w is None:

@@ -105,7 +105,7 @@ def plan_native(request: PlanRequest, h: HeuristicTable, start_latest: float,
     budget = counter.budget
     heading = request.start_heading
     status, steps, popped, expanded, generated, reopened = _engine.plan(
-        map_arrays(request.map, request.profile), native.native,
+        map_arrays(request.map, request.profile, request.lane_class), native.native,
         _buffer(h.stop, "d"), _buffer(h.passing, "d"),
         _NO_VALUES if exact is None else _buffer(exact.departure, "d"),
         _buffer(nodes, "d"), _NO_COUNTS if exact is None else exact.stop_turns.flat,

@@ -33,6 +33,12 @@ class PlanRequest:
     algorithm: str = "sipp"
     heuristic: str = "exact"
     held_from: float | None = None
+    #: Its vehicle profile's lane class (mixed fleets): a lane window `direction · class`
+    #: is one this vehicle may follow; any other overlapping traversal conflicts.
+    lane_class: int = 1
+    #: The profile again when it is the AGV's own rather than the map's (the route
+    #: carries it), else None.
+    vehicle: VehicleProfile | None = None
 
 
 class RequestEnvironment:
@@ -49,3 +55,4 @@ class RequestEnvironment:
         self.goal = request.goal
         self.start_time = request.start_time
         self.start_heading = request.start_heading
+        self.lane_class = request.lane_class

@@ -60,6 +60,11 @@ class ExecutionModel:
     def confirmed(self) -> bool:
         return self.mode == "confirmed"
 
+    def for_vehicle(self, profile: VehicleProfile) -> ExecutionModel:
+        """The same mode and release horizon for another vehicle profile (mixed fleets:
+        its body length the default for its profile)."""
+        return ExecutionModel.build(self.mode, profile, None, self.release_horizon)
+
     # -- planning ---------------------------------------------------------------------------
     def planning_clearance(self, wmap: WarehouseMap) -> float:
         """The clearance the planners shave off others' windows. Timetable: the profile's.
@@ -123,13 +128,14 @@ class ExecutionModel:
         dtimes = [INF if s.dtime is None else s.dtime for s in steps]
         return self.spans_of(wmap, steps, stops, atimes, dtimes, held_from)
 
-    def windows(self, wmap: WarehouseMap, route: Route
+    def windows(self, wmap: WarehouseMap, route: Route, lane_class: int = 1
                 ) -> tuple[list[NodeWindow], list[LaneWindow]]:
         """The windows a route holds in this mode, without ids (the table gives them ids
         when they are committed): timetable, node windows [atime − c, dtime + c] (the
         start's from where the AGV's previous window there began, or the start time
         itself; the goal's with no end) and lane windows [dtime(u), atime(v)]; confirmed,
-        node windows [commit, confirm] only."""
+        node windows [commit, confirm] only. A lane window's direction is the arc's times
+        the vehicle's `lane_class` (mixed fleets: only the same class may follow)."""
         steps = route.steps
         spans = self.spans(wmap, steps, route.start_window_begin)
         nodes = [NodeWindow("", "route", route.agv_id, step.node, start, end, step.atime,
@@ -141,7 +147,8 @@ class ExecutionModel:
                 step, nxt = steps[i], steps[i + 1]
                 arc = wmap.arc_between(step.node, nxt.node)
                 assert arc is not None and step.dtime is not None
-                lanes.append(LaneWindow("", route.agv_id, arc.lane, arc.direction, arc.index,
+                lanes.append(LaneWindow("", route.agv_id, arc.lane,
+                                        arc.direction * lane_class, arc.index,
                                         step.dtime, nxt.atime, i))
         return nodes, lanes
 

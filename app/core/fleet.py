@@ -8,7 +8,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from typing import Any, TypeVar
 
 from app.core import engine
@@ -16,7 +16,15 @@ from app.core.closures import Closure
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
 from app.core.environment import PlanRequest
-from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound, format_span
+from app.core.errors import (
+    AgvBound,
+    Conflict,
+    InvalidProfile,
+    InvalidRequest,
+    LimitReached,
+    NotFound,
+    format_span,
+)
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.fleet_closures import FleetClosures
@@ -94,6 +102,8 @@ class _Saved:
     hold_pending: dict[str, bool]
     closure_pending: dict[str, bool]
     retimings: int
+    vehicles: dict[str, VehicleProfile]
+    lane_classes: dict[VehicleProfile, int]
 
 
 class Fleet(FleetClosures):
@@ -129,6 +139,10 @@ class Fleet(FleetClosures):
         self.idle: dict[str, IdleAgv] = {}
         self.closures: dict[str, Closure] = {}
         self.next_closure = 0  # closures made so far (their ids: c-1, c-2, ...)
+        #: AGVs with a vehicle profile of their own (mixed fleets), and each profile's
+        #: lane class (`lane_class`; the map's is 1).
+        self.vehicles: dict[str, VehicleProfile] = {}
+        self.lane_classes: dict[VehicleProfile, int] = {profile: 1}
         #: The map's clock: the latest time a report or heartbeat carried (never goes back).
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
@@ -159,9 +173,14 @@ class Fleet(FleetClosures):
         heuristic: str = "exact",
         dry_run: bool = False,
         replan: bool = False,
+        vehicle: VehicleProfile | None = None,
     ) -> Route:
         """Plan (and unless `dry_run`, commit) a route; nothing is committed on error.
-        `replan`: the AGV's route in progress goes on from its last released step."""
+        `replan`: the AGV's route in progress goes on from its last released step.
+        `vehicle`: the AGV's own profile from now on (mixed fleets; else the one it has,
+        or the map's)."""
+        if vehicle is not None:
+            self._check_vehicle(vehicle)
         s, g = self.map.index(start), self.map.index(goal)
         t0 = self.clock() if start_time is None else float(start_time)
         if replan:
@@ -181,7 +200,7 @@ class Fleet(FleetClosures):
             with self._lock:
                 version = self._version
                 request = self._plan_request(agv_id, s, g, t0, start_heading, algorithm,
-                                             heuristic)
+                                             heuristic, vehicle)
                 if attempt == tries:
                     return self._finish(plan_route(request, self.cache, self.budget), dry_run)
             try:
@@ -198,7 +217,7 @@ class Fleet(FleetClosures):
 
     def _plan_request(self, agv_id: str, s: int, g: int, t0: float,
                       start_heading: str | float | _Unset | None, algorithm: str,
-                      heuristic: str) -> PlanRequest:
+                      heuristic: str, vehicle: VehicleProfile | None = None) -> PlanRequest:
         """What the search is asked (checked against the fleet as it is: under the lock)."""
         heading = self._bound_start(agv_id, s, t0, start_heading)
         if self._is_new(agv_id) and len(self.routes) + len(self.idle) >= self.max_agvs:
@@ -206,8 +225,48 @@ class Fleet(FleetClosures):
                 f"this map already has {self.max_agvs} AGVs, the limit: remove one "
                 "(its route or the AGV) first"
             )
-        return PlanRequest(self.map, self.profile, self.table, self.execution, agv_id, s, g,
-                           t0, heading, algorithm, heuristic, self._standing_since(agv_id))
+        return self._request(agv_id, vehicle or self.vehicles.get(agv_id), s, g, t0, heading,
+                             algorithm, heuristic, self._standing_since(agv_id))
+
+    def _request(self, agv_id: str, vehicle: VehicleProfile | None, s: int, g: int,
+                 t0: float, heading: float | None, algorithm: str, heuristic: str,
+                 held_from: float | None) -> PlanRequest:
+        """A search request timed for the vehicle (None or the map's profile: the map's)."""
+        own = None if vehicle is None or vehicle == self.profile else vehicle
+        return PlanRequest(self.map, own or self.profile, self.table,
+                           self.dispatch.model_for(own), agv_id, s, g, t0, heading,
+                           algorithm, heuristic, held_from, self.lane_class(own), own)
+
+    # -- mixed fleets ------------------------------------------------------------------------
+    def lane_class(self, vehicle: VehicleProfile | None) -> int:
+        """The lane class of a profile: 1 for the map's, then 2, 3, … in the order profiles
+        are first committed (a profile not committed yet gets the next number)."""
+        if vehicle is None:
+            return 1
+        return self.lane_classes.get(vehicle, len(self.lane_classes) + 1)
+
+    def _check_vehicle(self, vehicle: VehicleProfile) -> None:
+        """A vehicle profile other than the map's plans against the map's table, whose
+        windows the searches shave by the map's planning clearance: the vehicle's own may
+        not be larger (it would be planned too close to others)."""
+        own = self.dispatch.model_for(vehicle).planning_clearance(self.map)
+        if own > self.table.clearance + TIME_EPS:
+            raise InvalidProfile(
+                f"this vehicle's clearance ({own:.6g} s as planned on this map) is larger "
+                f"than the map's ({self.table.clearance:.6g} s): register the map with the "
+                "most cautious profile of its fleet, or give this one at most that clearance")
+
+    def _own_vehicle(self, agv_id: str, vehicle: VehicleProfile | None) -> None:
+        """The AGV's profile from now on (None or the map's: the map's)."""
+        if vehicle is None or vehicle == self.profile:
+            self.vehicles.pop(agv_id, None)
+            return
+        self.vehicles[agv_id] = vehicle
+        self.lane_classes.setdefault(vehicle, len(self.lane_classes) + 1)
+
+    def _windows_of(self, route: Route) -> tuple[list[NodeWindow], list[LaneWindow]]:
+        return self.dispatch.model_of(route).windows(self.map, route,
+                                                    self.lane_class(route.vehicle))
 
     def _finish(self, planned: PlannedRoute, dry_run: bool) -> Route:
         """Commit a planned route (unless a dry run), under the lock."""
@@ -283,6 +342,7 @@ class Fleet(FleetClosures):
         if standing is not None:
             self.table.remove(standing.id)
         self.idle.pop(agv, None)
+        self._own_vehicle(agv, route.vehicle)
         self._place(route, planned.nodes, planned.lanes, from_step=0)
         self.routes[agv] = route
         self.dispatch.order_lane_parts(route)
@@ -314,10 +374,9 @@ class Fleet(FleetClosures):
             start_heading, _Unset) else self.map.parse_heading(start_heading)
         window = self.dispatch.node_window(old, k)
         held = window.start if window is not None else t0
-        tail = plan_route(
-            PlanRequest(self.map, self.profile, self.table, self.execution, agv_id, start,
-                        goal, t0, heading, algorithm, heuristic, held),
-            self.cache, self.budget).route
+        tail = plan_route(self._request(agv_id, old.vehicle, start, goal, t0, heading,
+                                        algorithm, heuristic, held),
+                          self.cache, self.budget).route
         first = tail.steps[0]
         join = stopped[-1]
         joined = Step(join.node, join.atime, first.dtime, True, join.heading_in,
@@ -326,7 +385,8 @@ class Fleet(FleetClosures):
         route = Route(agv_id, steps, old.start_time, tail.stats, start_heading=old.start_heading,
                       held_from=old.held_from, reported=old.reported,
                       released_until=old.released_until, delay=old.delay,
-                      order_updates=list(old.order_updates), order_id=old.order_id)
+                      order_updates=list(old.order_updates), order_id=old.order_id,
+                      vehicle=old.vehicle)
         if dry_run:
             return route, None
         record = route_record(route)  # as planned: commit may re-time it
@@ -358,7 +418,7 @@ class Fleet(FleetClosures):
                 self.table.remove(window_id)
         # The joined route's windows (the tail alone was validated: the kept steps are
         # the old route's, already held).
-        self._place(route, *self.execution.windows(self.map, route), from_step=old.reported)
+        self._place(route, *self._windows_of(route), from_step=old.reported)
         self.routes[agv_id] = route
         self.dispatch.order_lane_parts(route, from_step=old.released_until + 1)
         self.dispatch.release(route)
@@ -386,7 +446,7 @@ class Fleet(FleetClosures):
         if len(cut) == 1:
             return cut
         r = min(route.reported, len(cut) - 1)
-        result = retime_steps(self.execution, self.map, cut, route.start_heading,
+        result = retime_steps(self.dispatch.model_of(route), self.map, cut, route.start_heading,
                               route.start_window_begin, r, cut[r].atime,
                               StepBounds({}, {}, {}))
         return result.steps
@@ -530,7 +590,8 @@ class Fleet(FleetClosures):
                     self.table.remove(w.id)
                 released = len(ends)
                 reached = next((i for i, s in enumerate(route.steps)
-                                if s.dtime is None or s.dtime + self.profile.clearance
+                                if s.dtime is None
+                                or s.dtime + (route.vehicle or self.profile).clearance
                                 > at_time + TIME_EPS), len(route.steps) - 1)
                 route.reported = max(route.reported, reached)
             self.events.append("progress", {"agv_id": agv_id, "time": at_time,
@@ -554,7 +615,7 @@ class Fleet(FleetClosures):
                 gone = w.step < k
             else:
                 assert w.step is not None
-                m = self.execution.pass_step(self.map, route.steps, w.step)
+                m = self.dispatch.model_of(route).pass_step(self.map, route.steps, w.step)
                 gone = m is not None and m <= k
             if gone:
                 self.table.remove(w.id)
@@ -630,9 +691,13 @@ class Fleet(FleetClosures):
 
     # -- idle AGVs and holds ------------------------------------------------------------------
     def set_idle(self, agv_id: str, node: NodeId, heading: str | float | None = None,
-                 since: float | None = None) -> IdleAgv:
+                 since: float | None = None, vehicle: VehicleProfile | None = None
+                 ) -> IdleAgv:
         """The AGV stands at `node` from `since` (None: all along), holding it with no end.
-        A route it had is cancelled first."""
+        A route it had is cancelled first. `vehicle`: its own profile from now on (mixed
+        fleets; else the one it has)."""
+        if vehicle is not None:
+            self._check_vehicle(vehicle)
         index = self.map.index(node)
         parsed = self.map.parse_heading(heading)
         start = -math.inf if since is None else float(since)
@@ -660,9 +725,12 @@ class Fleet(FleetClosures):
             self.table.add(window)
             idle = IdleAgv(agv_id, index, parsed, since, window.id)
             self.idle[agv_id] = idle
+            if vehicle is not None:
+                self._own_vehicle(agv_id, vehicle)
             self.events.append("agv.idle", idle)
             self._retime_after(window)
-            self._record("idle", agv=agv_id, node=node, heading=parsed, since=since)
+            self._record("idle", agv=agv_id, node=node, heading=parsed, since=since,
+                         vehicle=None if vehicle is None else asdict(vehicle))
             return idle
 
     def _retime_after(self, window: NodeWindow) -> None:
@@ -677,6 +745,7 @@ class Fleet(FleetClosures):
                 raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
             self.routes.pop(agv_id, None)
             self.idle.pop(agv_id, None)
+            self.vehicles.pop(agv_id, None)
             self._release_all(agv_id)
             self.events.append("agv.removed", {"agv_id": agv_id})
             self.dispatch.release_all()
@@ -827,7 +896,7 @@ class Fleet(FleetClosures):
                       {a: replace(i) for a, i in self.idle.items()},
                       {i: c.copy() for i, c in self.closures.items()}, self.next_closure,
                       dict(self.dispatch.hold_pending), dict(self.dispatch.closure_pending),
-                      self.retimings)
+                      self.retimings, dict(self.vehicles), dict(self.lane_classes))
 
     def _roll_back(self, saved: object) -> None:
         assert isinstance(saved, _Saved)
@@ -842,6 +911,8 @@ class Fleet(FleetClosures):
         _refill(self.routes, {a: route for a, (route, _) in saved.routes.items()})
         _refill(self.idle, saved.idle)
         _refill(self.closures, saved.closures)
+        _refill(self.vehicles, saved.vehicles)
+        self.lane_classes = dict(saved.lane_classes)
         _refill(self.dispatch.hold_pending, saved.hold_pending)
         _refill(self.dispatch.closure_pending, saved.closure_pending)
         self.dispatch.table = self.table

@@ -133,6 +133,7 @@ def route_record(route: Route) -> dict[str, Any]:
         "start_heading": route.start_heading,
         "held_from": route.held_from,
         "stats": asdict(route.stats),
+        "vehicle": None if route.vehicle is None else asdict(route.vehicle),
     }
 
 
@@ -140,8 +141,10 @@ def route_from_record(agv_id: str, record: dict[str, Any]) -> Route:
     steps = [Step(int(n), float(a), None if d is None else float(d), bool(t), hi, ho,
                   None if arc is None else int(arc))
              for n, a, d, t, hi, ho, arc in record["steps"]]
+    vehicle = record.get("vehicle")
     return Route(agv_id, steps, float(record["start_time"]), PlanStats(**record["stats"]),
-                 start_heading=record["start_heading"], held_from=record["held_from"])
+                 start_heading=record["start_heading"], held_from=record["held_from"],
+                 vehicle=None if vehicle is None else VehicleProfile(**vehicle))
 
 
 # -- snapshots ----------------------------------------------------------------------------------
@@ -162,4 +165,6 @@ class FleetState:
     closures: dict[str, Any]  # closure id -> closures.Closure
     closure_pending: dict[str, bool]
     next_closure: int
+    vehicles: dict[str, VehicleProfile]
+    lane_classes: dict[VehicleProfile, int]
 

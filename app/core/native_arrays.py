@@ -73,7 +73,7 @@ class WindowArrays:
 
 
 # -- the map's arrays, once per map and profile ----------------------------------------
-_maps: weakref.WeakKeyDictionary[WarehouseMap, dict[VehicleProfile, Any]] = (
+_maps: weakref.WeakKeyDictionary[WarehouseMap, dict[tuple[VehicleProfile, int], Any]] = (
     weakref.WeakKeyDictionary()
 )
 _maps_lock = threading.Lock()
@@ -86,9 +86,11 @@ def _csr(lists: Sequence[Sequence[int]]) -> tuple[np.ndarray, np.ndarray]:
     return offsets, flat
 
 
-def map_arrays(wmap: WarehouseMap, profile: VehicleProfile) -> Any:
+def map_arrays(wmap: WarehouseMap, profile: VehicleProfile, lane_class: int = 1) -> Any:
+    """The map's arcs as the engine reads them, timed for the profile; each arc's
+    direction times the vehicle's lane class (mixed fleets: environment.PlanRequest)."""
     with _maps_lock:
-        found = _maps.get(wmap, {}).get(profile)
+        found = _maps.get(wmap, {}).get((profile, lane_class))
     if found is not None:
         return found
     assert _engine is not None
@@ -112,14 +114,14 @@ def map_arrays(wmap: WarehouseMap, profile: VehicleProfile) -> Any:
     straight_off, straight = _csr(wmap.straight_next)
     built = _engine.MapArrays(
         column("tail", np.int32), column("head", np.int32), column("lane", np.int32),
-        column("direction", np.int32), column("heading", np.float64),
+        column("direction", np.int32) * np.int32(lane_class), column("heading", np.float64),
         out_off, out_arcs, in_off, in_arcs, straight_off, straight,
         np.ascontiguousarray(times[:, 0]), np.ascontiguousarray(times[:, 1]),
         np.ascontiguousarray(times[:, 2]), np.ascontiguousarray(times[:, 3]),
         profile.rotation_time,
     )
     with _maps_lock:
-        _maps.setdefault(wmap, {})[profile] = built
+        _maps.setdefault(wmap, {})[(profile, lane_class)] = built
     return built
 
 

@@ -101,8 +101,8 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
     stats = PlanStats(request.algorithm, request.heuristic, table_h.used, counter.expanded,
                       counter.generated, counter.reopened, counter.elapsed_ms(), warm)
     route = Route(agv_id, steps, start_time, stats, start_heading=request.start_heading,
-                  held_from=request.held_from)
-    nodes, lanes = request.execution.windows(wmap, route)
+                  held_from=request.held_from, vehicle=request.vehicle)
+    nodes, lanes = request.execution.windows(wmap, route, request.lane_class)
     conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id)
     if conflicts:
         who = ("the paper's rules produced" if request.algorithm == "paper"

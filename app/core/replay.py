@@ -27,6 +27,7 @@ from app.core.journal import (
     map_spec,
     route_from_record,
 )
+from app.core.kinematics import VehicleProfile
 from app.core.planner import PlannedRoute
 from app.core.reservations import ReservationTable
 from app.core.search_stats import PlanningBudget
@@ -40,7 +41,7 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
     if op == "route.commit":
         route = route_from_record(a["agv"], a["route"])
         with fleet._lock:
-            fleet._commit(PlannedRoute(route, *fleet.execution.windows(fleet.map, route)))
+            fleet._commit(PlannedRoute(route, *fleet._windows_of(route)))
     elif op == "route.replan":
         with fleet._lock:
             fleet._recommit_replan(route_from_record(a["agv"], a["route"]))
@@ -55,7 +56,9 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
     elif op == "clock":
         fleet.advance_clock(a["time"])
     elif op == "idle":
-        fleet.set_idle(a["agv"], a["node"], a["heading"], a["since"])
+        vehicle = a.get("vehicle")
+        fleet.set_idle(a["agv"], a["node"], a["heading"], a["since"],
+                       None if vehicle is None else VehicleProfile(**vehicle))
     elif op == "agv.remove":
         fleet.remove_agv(a["agv"])
     elif op == "hold.add":
@@ -89,7 +92,8 @@ def capture(fleet: Fleet) -> FleetState:
             {agv: replace(i) for agv, i in fleet.idle.items()},
             fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending),
             {i: c.copy() for i, c in fleet.closures.items()},
-            dict(fleet.dispatch.closure_pending), fleet.next_closure)
+            dict(fleet.dispatch.closure_pending), fleet.next_closure,
+            dict(fleet.vehicles), dict(fleet.lane_classes))
 
 
 def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
@@ -118,4 +122,6 @@ def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, ma
     fleet.dispatch.closures = fleet.closures
     fleet.dispatch.closure_pending.update(state.closure_pending)
     fleet.next_closure = state.next_closure
+    fleet.vehicles.update(state.vehicles)
+    fleet.lane_classes = dict(state.lane_classes)
     return fleet

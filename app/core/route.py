@@ -4,7 +4,10 @@ and how the search went."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from app.core.kinematics import VehicleProfile
 
 __all__ = ["PlanStats", "Route", "Step"]
 
@@ -69,6 +72,9 @@ class Route:
     order_updates: list[int] = field(default_factory=list)
     #: VDA 5050 orderId, set when the route is committed (one per route).
     order_id: str = ""
+    #: The vehicle profile it is timed for, when its AGV has its own (mixed fleets);
+    #: None: the map's.
+    vehicle: VehicleProfile | None = None
 
     def snapshot(self) -> Route:
         """A copy that later changes (re-timing, release) leave as it is, for readers

@@ -280,7 +280,8 @@ class SippEnvironment(RequestEnvironment):
             forbidden = []
             for w in self.table.lane_windows_from(arc.lane, lo + enter, self.agv,
                                                   starting_by=hi + leave):
-                span = lane_forbidden(w.start, w.end, w.direction == arc.direction,
+                span = lane_forbidden(w.start, w.end,
+                                      w.direction == arc.direction * self.lane_class,
                                       enter, leave)
                 if span is not None:
                     forbidden.append(span)

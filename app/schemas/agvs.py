@@ -7,6 +7,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.schemas.common import Heading, NodeId, Time
+from app.schemas.maps import VehicleCreate
 from app.schemas.routes import RoutePublic
 
 __all__ = ["AgvCreate", "AgvList", "AgvPublic", "ClockCreate", "ClockPublic", "DelayCreate",
@@ -25,6 +26,9 @@ class AgvCreate(BaseModel):
     heading: Heading | None = Field(None, description="Null: unknown (any, no rotation).")
     since: Time | None = Field(None, description="Absent or null: it has stood there all "
                                "along (holds the node at every time).")
+    vehicle: VehicleCreate | None = Field(
+        None, description="Mixed fleets: this AGV's own vehicle profile from now on (it "
+        "keeps it until changed); absent: the one it has, or the map's.")
 
 
 class AgvPublic(BaseModel):

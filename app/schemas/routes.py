@@ -7,6 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from app.schemas.common import AgvId, Heading, NodeId, Time, absent
+from app.schemas.maps import VehicleCreate
 
 __all__ = ["BlockedPublic", "PlanStatsPublic", "RouteCreate", "RouteList", "RoutePublic",
            "StepPublic", "WaitPublic"]
@@ -41,6 +42,10 @@ class RouteCreate(BaseModel):
         False, description="Re-plan the AGV's route in progress: the new route starts at "
         "its `released_until` step (`start` must be that node; `start_time` is its planned "
         "arrival there, whatever is given), keeps the released steps and replaces the rest.")
+    vehicle: VehicleCreate | None = Field(
+        None, description="Mixed fleets: this AGV's own vehicle profile from now on (it "
+        "keeps it until changed); absent: the one it has, or the map's. Its planning "
+        "clearance may not exceed the map's. `length` is the map's business: leave it out.")
 
 
 class WaitPublic(BaseModel):

@@ -379,11 +379,13 @@ def holder_windows(
     for agv, seq in by_agv.items():
         seq = sorted(seq, key=lambda r: float(r["start_time"]))
         for k, r in enumerate(seq):
-            nw, lw = route_windows(profile, r)
+            # Mixed fleets: a route may carry its vehicle's own profile ("profile").
+            nw, lw = route_windows(r.get("profile") or profile, r)
             if k + 1 < len(seq) and nw:
                 node, s, _ = nw[-1]
                 nw[-1] = (node, s, float(seq[k + 1]["start_time"]))
-            label = f"route#{k}"
+            label = f"route#{k}" + (f"@{_profile_key(r['profile'])}" if r.get("profile")
+                                    else "")
             nodes += [(agv, w, label) for w in nw]
             lanes += [(agv, w, label) for w in lw]
     for h in holders:
@@ -429,9 +431,26 @@ def find_conflicts(
             if (u1, v1) == (v2, u2):
                 if overlaps(s1, e1, s2, e2):
                     out.append(f"head-on conflict on lane {{{u1}, {v1}}}: {desc}")
+            elif _vehicle(l1) != _vehicle(l2):
+                # Mixed fleets (planning-model.md, "Mixed fleets"): vehicles of different
+                # profiles never share a lane in one direction at the same time — a fast
+                # follower would close in on a slow leader between the nodes.
+                if overlaps(s1, e1, s2, e2):
+                    out.append(f"following conflict on lane {{{u1}, {v1}}} (different "
+                               f"profiles): {desc}")
             elif order_reversed(s1, e1, s2, e2):
                 out.append(f"overtaking conflict on lane {{{u1}, {v1}}}: {desc}")
     return out
+
+
+def _profile_key(profile: Profile | Mapping[str, Any]) -> str:
+    p = Profile.coerce(profile)
+    return f"v={p.v},a={p.a},d={p.d},tr={p.t_r},c={p.c}"
+
+
+def _vehicle(label: str) -> str:
+    """The profile part of a window's label ('' : the map's)."""
+    return label.partition("@")[2]
 
 
 # --------------------------------------------------------------------------- presence

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response, status
 
-from app.api.convert import agv_public, route_public, routed_agv_public
+from app.api.convert import agv_public, route_public, routed_agv_public, vehicle_profile
 from app.api.deps import AgvIdPath, FleetDep, resolve_node
 from app.api.openapi import problems
 from app.core import Fleet, IdleAgv
@@ -66,7 +66,8 @@ def get_agv(agv_id: AgvIdPath, fleet: FleetDep) -> AgvPublic:
 )
 def set_agv_idle(agv_id: AgvIdPath, body: AgvCreate, fleet: FleetDep) -> AgvPublic:
     node = resolve_node(fleet, body.node)
-    idle = fleet.set_idle(agv_id, node, body.heading, body.since)
+    idle = fleet.set_idle(agv_id, node, body.heading, body.since,
+                          vehicle_profile(body.vehicle))
     return agv_public(fleet, idle)
 
 

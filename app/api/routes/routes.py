@@ -14,7 +14,7 @@ from urllib.parse import quote
 
 from fastapi import APIRouter, Query, Response, status
 
-from app.api.convert import route_public
+from app.api.convert import route_public, vehicle_profile
 from app.api.deps import AgvIdPath, FleetDep, StateDep, resolve_node
 from app.api.openapi import problems
 from app.core import UNSET, Fleet
@@ -66,7 +66,8 @@ def plan_route(body: RouteCreate, fleet: FleetDep, state: StateDep,
     goal = resolve_node(fleet, body.goal)
     heading = body.start_heading if "start_heading" in body.model_fields_set else UNSET
     route = fleet.plan(body.agv_id, start, goal, body.start_time, heading, body.algorithm,
-                       body.heuristic, body.dry_run, replan=body.replan)
+                       body.heuristic, body.dry_run, replan=body.replan,
+                       vehicle=vehicle_profile(body.vehicle))
     state.metrics.planned(route.stats)
     if body.dry_run:
         response.status_code = status.HTTP_200_OK
