@@ -117,3 +117,32 @@ export function parseNode(g, text) {
   if (g && i !== undefined) return g.ids[i];
   return /^-?\d+$/.test(t) ? Number(t) : t;
 }
+
+/** The distance from point (px, py) to the segment from (ax, ay) to (bx, by).
+ *  @param {number} px @param {number} py @param {number} ax @param {number} ay
+ *  @param {number} bx @param {number} by */
+export function segmentDistance(px, py, ax, ay, bx, by) {
+  const dx = bx - ax; const dy = by - ay;
+  const l2 = dx * dx + dy * dy;
+  const t = l2 > 0 ? Math.min(1, Math.max(0, ((px - ax) * dx + (py - ay) * dy) / l2)) : 0;
+  return Math.hypot(px - (ax + t * dx), py - (ay + t * dy));
+}
+
+/**
+ * What a click at a drawing point hits, for closing: a node when within a quarter of a
+ * lane's length of one (its dot and a margin), else the nearest lane when within a quarter
+ * of its length; null for neither.
+ * @param {Geometry | null} g @param {number} mx @param {number} my
+ * @returns {{ node: number } | { lane: Lane } | null} a node by index, or a lane
+ */
+export function pickAt(g, mx, my) {
+  if (!g) return null;
+  const i = nearestNode(g, mx, my);
+  if (i !== null && Math.hypot(g.xs[i] - mx, -g.ys[i] - my) <= g.U * 0.28) return { node: i };
+  /** @type {Lane | null} */ let best = null; let bestD = Infinity;
+  for (const l of g.lanes) {
+    const d = segmentDistance(mx, my, g.xs[l.a], -g.ys[l.a], g.xs[l.b], -g.ys[l.b]);
+    if (d < bestD) { bestD = d; best = l; }
+  }
+  return best && bestD <= g.U * 0.25 ? { lane: best } : null;
+}

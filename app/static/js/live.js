@@ -15,7 +15,8 @@ import { toast } from './view/toast.js';
 
 const EVENT_TYPES = ['route.committed', 'route.released', 'progress', 'hold.added',
   'hold.removed', 'agv.idle', 'agv.removed', 'reset',
-  'route.retimed', 'route.advanced', 'route.blocked', 'hold.active'];
+  'route.retimed', 'route.advanced', 'route.blocked', 'hold.active',
+  'closure.added', 'closure.active', 'closure.removed'];
 
 /** @type {EventSource | null} the open stream */
 let es = null;

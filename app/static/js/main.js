@@ -7,10 +7,11 @@
  * The web view: plain JS modules + SVG, no build step, no external resources. It talks to
  * the REST contract (v1), with URLs relative to the page (api.js):
  *   GET  v1/maps, v1/maps/{id}?include=geometry, v1/maps/{id}/routes, …/reservations
- *   POST v1/maps/{id}/routes, …/agvs/{agv}/progress, …/agvs/{agv}/delay, …/reservations
- *   DELETE v1/maps/{id}/routes/{agv}, …/agvs/{agv}, …/reservations/{rid}
+ *   GET  v1/maps/{id}/closures
+ *   POST v1/maps/{id}/routes, …/agvs/{agv}/progress, …/agvs/{agv}/delay, …/reservations, …/closures
+ *   DELETE v1/maps/{id}/routes/{agv}, …/agvs/{agv}, …/reservations/{rid}, …/closures/{cid}
  *   GET  v1/maps/{id}/events (Server-Sent Events: live.js)
- * The modules: format, geometry, motion, windows (pure, tested with `node --test`); store
+ * The modules: format, geometry, motion, windows, closures (pure, tested with `node --test`); store
  * (the state and every change to it); api, sync, live (the service); view/* (the DOM).
  * The views never call each other's redraws: they change the store and notify it, and
  * this module, which knows them all, draws. */
@@ -19,15 +20,17 @@ import { api, enc, mapPath } from './api.js';
 import { problemText } from './format.js';
 import { closeEvents, onMapGone, openEvents } from './live.js';
 import { probe } from './probe.js';
-import { beginMapLoad, notify, reindex, setMap, setMaps, setPick, state, subscribe } from './store.js';
+import { beginMapLoad, notify, reindex, setClosing, setMap, setMaps, setPick, state, subscribe } from './store.js';
 import { loadState } from './sync.js';
 import { initAgvList, renderAgvList, updateStatuses } from './view/agv-list.js';
 import { drawAgvs, placeAgvs } from './view/agvs.js';
+import { hidePop, initClosureForm, showClosing } from './view/closure-form.js';
+import { initClosureList, renderClosureList } from './view/closures.js';
 import { $ } from './view/dom.js';
 import { initGantt, placeCursor, renderGantt } from './view/gantt.js';
 import { renderMapList, renderMeta, showMapId } from './view/header.js';
 import { askKey, forgetKey, getKey, showKeyButton } from './view/key-dialog.js';
-import { drawHolds, drawRoutes, drawSelection, markHoldsNow } from './view/layers.js';
+import { drawClosures, drawHolds, drawRoutes, drawSelection, markHoldsNow } from './view/layers.js';
 import { applyView, drawStatic, fitView, initMap, showEmpty, showPicking } from './view/map.js';
 import { initNodePanel, renderNodePanel } from './view/node-panel.js';
 import { initRouteForm, showHeadingFor, showPick } from './view/route-form.js';
@@ -56,6 +59,7 @@ function wantedMap() {
  *  @param {string | null} id */
 async function loadMap(id) {
   closeEvents();
+  hidePop();
   const seq = beginMapLoad(id);
   if (!id) { showEmpty('The service holds no maps yet: POST /v1/maps adds one.'); return; }
   history.replaceState(null, '', `#map=${enc(id)}`);
@@ -83,11 +87,13 @@ function redraw(reason) {
   const phase = (/** @type {string} */ name) => { const now = performance.now(); phases[name] = Math.round((now - tp) * 100) / 100; tp = now; };
   reindex(); phase('index');
   updateSlider();
+  drawClosures(); phase('closures');
   drawHolds(); phase('holds');
   drawRoutes(); phase('routes');
   drawAgvs(); phase('agvs');
   renderAgvList(); phase('list');
   renderNodePanel(); phase('node');
+  renderClosureList(); phase('closures-list');
   renderGantt(); phase('gantt');
   // Flush style and layout inside the measurement, so that the number includes it.
   void document.body.offsetHeight; phase('layout');
@@ -122,6 +128,7 @@ subscribe((reason) => {
     case 'time': onTime(); break;
     case 'view': applyView(); break;
     case 'pick': showPick(); showPicking(!!state.pick); break;
+    case 'closing': showClosing(); break;
     case 'playing': if (!state.playing) updateStatuses(); break;
     case 'node': // a node selected: its ring, its panel, its row
       reindex();
@@ -140,6 +147,8 @@ initTimebar();
 initAgvList();
 initNodePanel();
 initRouteForm();
+initClosureForm();
+initClosureList();
 onMapGone(async () => { // show another one
   await loadMapList();
   loadMap(wantedMap() === state.mapId ? (state.maps[0] && state.maps[0].id) || null : wantedMap());
@@ -159,6 +168,7 @@ window.addEventListener('hashchange', () => {
 });
 document.addEventListener('keydown', (e) => {
   if (e.key === 'Escape' && state.pick) { setPick(null); notify('pick'); return; }
+  if (e.key === 'Escape' && state.closing) { setClosing(false); notify('closing'); return; }
   const tag = (e.target && /** @type {HTMLElement} */ (e.target).tagName) || '';
   if (e.key === ' ' && !/INPUT|SELECT|TEXTAREA|BUTTON/.test(tag)) { e.preventDefault(); play(!state.playing); }
 });

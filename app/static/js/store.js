@@ -6,43 +6,20 @@
  * Module-private things that are not the page's state stay in their modules: DOM element
  * caches of the views, a drag in progress, the EventSource of live.js. */
 
+import { ClosureStore } from './closures.js';
 import { byNatural } from './format.js';
 import { buildGeometry } from './geometry.js';
 import { WindowStore } from './windows.js';
 
 /** @typedef {import('./types.js').Route} Route */
 /** @typedef {import('./types.js').TimeWindow} TimeWindow */
+/** @typedef {import('./types.js').Closure} Closure */
 /** @typedef {import('./types.js').MapResource} MapResource */
 /** @typedef {import('./types.js').Geometry} Geometry */
 /** @typedef {import('./types.js').Index} Index */
 /** @typedef {import('./types.js').Box} Box */
 
-/**
- * @typedef {object} State
- * @property {MapResource[]} maps the maps the service holds (without geometry)
- * @property {string | null} mapId the map shown
- * @property {MapResource | null} map its resource, with geometry
- * @property {Geometry | null} geo what it is drawn from; null when it has no nodes
- * @property {Map<string, Route>} routes agv_id → route
- * @property {WindowStore} windows reservation id → window, indexed
- * @property {Index | null} idx derived from routes and windows by reindex()
- * @property {number} time the time shown (the slider's)
- * @property {number} t0 the start of the slider's span
- * @property {number} t1 its end
- * @property {boolean} playing
- * @property {number} speed playback speed, map seconds per second
- * @property {string | null} selNode node key (String(id)) of the node panel
- * @property {string | null} selAgv the highlighted AGV
- * @property {string | null} progressOpen the AGV row whose "progress" controls are open
- * @property {string | null} delayOpen the AGV row whose "delay" controls are open
- * @property {Route | null} preview a dry-run route
- * @property {'start' | 'goal' | null} pick which form field a click on the map fills
- * @property {number | null} lastEventId of this map's stream
- * @property {number} loadSeq counts map loads: an answer for an older load is dropped
- * @property {Box | null} view the map's viewBox (pan and zoom)
- * @property {Map<string, string | number>} askedHeadings "agv|start_time" → the heading
- *   this page asked for (older route resources do not carry their start heading)
- */
+/** @typedef {import('./types.js').State} State the page's state (its fields: types.js) */
 
 /** @type {State} */
 const S = {
@@ -52,6 +29,7 @@ const S = {
   geo: null,
   routes: new Map(),
   windows: new WindowStore(),
+  closures: new ClosureStore(),
   idx: null,
   time: 0,
   t0: 0,
@@ -64,6 +42,7 @@ const S = {
   delayOpen: null,
   preview: null,
   pick: null,
+  closing: false,
   lastEventId: null,
   loadSeq: 0,
   view: null,
@@ -86,7 +65,7 @@ export function subscribe(fn) {
 
 /** Tell the subscribers that the state changed, and why: 'load', 'event', 'action',
  *  'select', 'preview', 'toggle' (redraw everything), 'map' (a new map), 'maps' (the list),
- *  'node' (node selection), 'time', 'playing', 'pick', 'view' (pan/zoom).
+ *  'node' (node selection), 'time', 'playing', 'pick', 'closing' (the mode), 'view' (pan/zoom).
  *  @param {string} reason */
 export function notify(reason) {
   for (const fn of listeners) fn(reason);
@@ -101,7 +80,7 @@ export function setMaps(maps) { S.maps = maps; }
 export function beginMapLoad(id) {
   S.loadSeq += 1;
   S.mapId = id;
-  S.routes = new Map(); S.windows.clear(); S.idx = null;
+  S.routes = new Map(); S.windows.clear(); S.closures.clear(); S.idx = null;
   S.selNode = null; S.selAgv = null; S.preview = null; S.progressOpen = null; S.delayOpen = null;
   S.lastEventId = null;
   return S.loadSeq;
@@ -113,12 +92,13 @@ export function setMap(m) {
   S.geo = buildGeometry(m);
 }
 
-/** Replace routes and windows with a snapshot of the service's.
- *  @param {Route[]} routes @param {TimeWindow[]} windows */
-export function setSnapshot(routes, windows) {
+/** Replace routes, windows (and closures, when given) with a snapshot of the service's.
+ *  @param {Route[]} routes @param {TimeWindow[]} windows @param {Closure[]} [closures] */
+export function setSnapshot(routes, windows, closures) {
   S.routes = new Map(routes.map((rt) => [rt.agv_id, rt]));
   S.windows.clear();
   for (const w of windows) S.windows.set(w.id, w);
+  if (closures) { S.closures.clear(); for (const c of closures) S.closures.set(c); }
 }
 
 // ---- routes and windows --------------------------------------------------------------------
@@ -147,6 +127,12 @@ export function setWindow(w) { S.windows.set(w.id, w); }
 
 /** @param {string} id */
 export function dropWindow(id) { S.windows.delete(id); }
+
+/** A closure added or changed.  @param {Closure} c */
+export function setClosure(c) { S.closures.set(c); }
+
+/** A closure reopened: it goes with the windows it held.  @param {string} id */
+export function dropClosure(id) { S.closures.delete(id); S.windows.deleteAgv(id); }
 
 /** A dry-run route to draw (null: none).  @param {Route | null} rt */
 export function setPreview(rt) { S.preview = rt; }
@@ -205,6 +191,15 @@ export function applyEvent(type, data) {
       if (!hasId) return { agvs: [], full: true };
       dropWindow(data.id);
       return { agvs: [], full: false };
+    case 'closure.added': // the closure, not its windows (held under its id): re-read those
+    case 'closure.active':
+      if (!hasId) return { agvs: [], full: true };
+      setClosure(type === 'closure.active' ? { ...data, state: 'active' } : data);
+      return { agvs: [String(data.id)], full: false };
+    case 'closure.removed':
+      if (!hasId) return { agvs: [], full: true };
+      dropClosure(String(data.id));
+      return { agvs: [], full: false };
     default: // reset, or a kind of event this page does not know
       return { agvs: [], full: true };
   }
@@ -240,6 +235,9 @@ export function setSpeed(speed) { S.speed = speed > 0 ? speed : 1; }
 
 /** @param {'start' | 'goal' | null} which */
 export function setPick(which) { S.pick = which; }
+
+/** "Close" mode on or off.  @param {boolean} on */
+export function setClosing(on) { S.closing = on; }
 
 /** @param {Box | null} box */
 export function setView(box) { S.view = box; }

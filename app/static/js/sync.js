@@ -1,22 +1,27 @@
 // @ts-check
-/* sync — read the shown map's routes and windows from the service into the store: all of
+/* sync — read the shown map's routes, windows and closures from the service into the store: all of
  * them (a snapshot), or those of some AGVs after a change. The callers notify. */
 
 import { api, enc, mapPath } from './api.js';
 import { replaceWindowsOf, setRoute, setSnapshot, state } from './store.js';
 import { toastProblem } from './view/toast.js';
 
-/** Replace routes and windows with the service's. False when they could not be read, or
- *  another map was chosen meanwhile (`seq` is the load it belongs to).
+/** Replace routes, windows and closures with the service's. False when they could not be
+ *  read, or another map was chosen meanwhile (`seq` is the load it belongs to). A service
+ *  without closures (404/405 for them) has none.
  *  @param {number} [seq] @returns {Promise<boolean>} */
 export async function loadState(seq = state.loadSeq) {
-  const [routes, res] = await Promise.all([api('GET', mapPath('/routes')), api('GET', mapPath('/reservations'))]);
+  const [routes, res, cls] = await Promise.all([api('GET', mapPath('/routes')), api('GET', mapPath('/reservations')),
+    api('GET', mapPath('/closures'))]);
   if (seq !== state.loadSeq) return false;
   if (!routes.ok || !res.ok) {
     toastProblem('Could not load the map state', routes.ok ? res : routes);
     return false;
   }
-  setSnapshot((routes.data && routes.data.items) || [], (res.data && res.data.items) || []);
+  const none = cls.status === 404 || cls.status === 405;
+  if (!cls.ok && !none) toastProblem('Could not load the closures', cls);
+  setSnapshot((routes.data && routes.data.items) || [], (res.data && res.data.items) || [],
+    cls.ok ? (cls.data && cls.data.items) || [] : (none ? [] : undefined));
   return true;
 }
 

@@ -27,11 +27,20 @@
  */
 
 /**
- * A reserved time window at a node: of a route, a hold, or an idle AGV. `start`/`end`
- * null mean open.
- * @typedef {{ id: string, kind: 'route' | 'hold' | 'idle' | string, node: NodeId,
+ * A reserved time window at a node: of a route, a hold, an idle AGV, or a closure (then
+ * `agv_id` is the closure's id). `start`/`end` null mean open.
+ * @typedef {{ id: string, kind: 'route' | 'hold' | 'idle' | 'closure' | string, node: NodeId,
  *   agv_id: string, start?: number | null, end?: number | null, atime?: number | null,
  *   dtime?: number | null, tNode?: boolean, state?: string, waiting_for?: Wait[] }} TimeWindow
+ */
+
+/**
+ * A closure (`v1/maps/{id}/closures`): nodes and lanes closed from `start` to `end` (null:
+ * open-ended); `pending` while AGVs still in them (`waiting_for`) have to leave, `active`
+ * then. `affected`: the AGVs whose routes met it; `replanned`: those planned anew.
+ * @typedef {{ id: string, nodes: NodeId[], lanes: NodeId[][], start?: number | null,
+ *   end?: number | null, reason?: string, state?: 'active' | 'pending' | string,
+ *   affected?: string[], waiting_for?: Wait[], replanned?: string[] }} Closure
  */
 
 /**
@@ -75,6 +84,36 @@
  * The answer of an API call: the body, or the problem (RFC 9457) of a refusal; status 0
  * when the request did not reach the service.
  * @typedef {{ ok: boolean, status: number, data?: any, problem?: any }} ApiResult
+ */
+
+/**
+ * The page's state (store.js owns it, and is the only module that changes it).
+ * @typedef {object} State
+ * @property {MapResource[]} maps the maps the service holds (without geometry)
+ * @property {string | null} mapId the map shown
+ * @property {MapResource | null} map its resource, with geometry
+ * @property {Geometry | null} geo what it is drawn from; null when it has no nodes
+ * @property {Map<string, Route>} routes agv_id → route
+ * @property {import('./windows.js').WindowStore} windows reservation id → window, indexed
+ * @property {import('./closures.js').ClosureStore} closures closure id → closure, indexed by node and lane
+ * @property {Index | null} idx derived from routes and windows by reindex()
+ * @property {number} time the time shown (the slider's)
+ * @property {number} t0 the start of the slider's span
+ * @property {number} t1 its end
+ * @property {boolean} playing
+ * @property {number} speed playback speed, map seconds per second
+ * @property {string | null} selNode node key (String(id)) of the node panel
+ * @property {string | null} selAgv the highlighted AGV
+ * @property {string | null} progressOpen the AGV row whose "progress" controls are open
+ * @property {string | null} delayOpen the AGV row whose "delay" controls are open
+ * @property {Route | null} preview a dry-run route
+ * @property {'start' | 'goal' | null} pick which form field a click on the map fills
+ * @property {boolean} closing "Close" mode: a click on a node or lane closes it
+ * @property {number | null} lastEventId of this map's stream
+ * @property {number} loadSeq counts map loads: an answer for an older load is dropped
+ * @property {Box | null} view the map's viewBox (pan and zoom)
+ * @property {Map<string, string | number>} askedHeadings "agv|start_time" → the heading
+ *   this page asked for (older route resources do not carry their start heading)
  */
 
 export {};

@@ -150,7 +150,7 @@ describe('store', () => {
         assert.deepEqual(applyEvent(type, { agv_id: 'crew' }), { agvs: [], full: true }, type);
       }
       assert.deepEqual(applyEvent('reset', null), { agvs: [], full: true });
-      assert.deepEqual(applyEvent('closure.added', { id: 1 }), { agvs: [], full: true });
+      assert.deepEqual(applyEvent('lane.painted', { id: 1 }), { agvs: [], full: true });
       assert.equal(state.windows.size, 4); // nothing applied
     });
   });

@@ -9,6 +9,8 @@ import { notify, selectNode, setTime, state } from '../store.js';
 import { $ } from './dom.js';
 
 const GANTT = { rowH: 18, axisH: 24, labelW: 62, padR: 16 };
+/** The colour of a closure's windows (a closed node), the map's closure red. */
+const CLOSED = '#c62828';
 
 /** @type {HTMLElement} */ let gBox;
 /** The chart's size, kept by a ResizeObserver: reading it in a redraw would force a layout. */
@@ -39,7 +41,8 @@ export function renderGantt() {
   svgEl.setAttribute('width', String(W));
   svgEl.setAttribute('viewBox', `0 0 ${W} ${H}`);
   const plotL = GANTT.labelW; const plotR = W - GANTT.padR;
-  const out = ['<defs><pattern id="g-hatch" width="5" height="5" patternUnits="userSpaceOnUse" patternTransform="rotate(45)"><rect width="5" height="5" fill="rgba(255,255,255,.0)"/><line x1="0" y1="0" x2="0" y2="5" stroke="rgba(255,255,255,.75)" stroke-width="2"/></pattern></defs>'];
+  const out = ['<defs><pattern id="g-hatch" width="5" height="5" patternUnits="userSpaceOnUse" patternTransform="rotate(45)"><rect width="5" height="5" fill="rgba(255,255,255,.0)"/><line x1="0" y1="0" x2="0" y2="5" stroke="rgba(255,255,255,.75)" stroke-width="2"/></pattern>'
+    + '<pattern id="g-xhatch" width="6" height="6" patternUnits="userSpaceOnUse"><path d="M0 0L6 6M6 0L0 6" stroke="rgba(255,255,255,.8)" stroke-width="1.3"/></pattern></defs>'];
   const step = niceStep(gB() - gA(), (plotR - plotL) / 90);
   const ticks = [];
   for (let t = Math.ceil(gA() / step) * step; t <= gB(); t += step) ticks.push(t);
@@ -60,13 +63,15 @@ export function renderGantt() {
       const x0 = s === null ? plotL : Math.max(plotL, gx(s));
       const x1 = e === null ? plotR : Math.min(plotR, gx(e));
       if (x1 < plotL || x0 > plotR) continue;
-      const col = agvColour(w.agv_id);
+      const closed = w.kind === 'closure'; // held by a closure (its id in agv_id): red, crossed
+      const col = closed ? CLOSED : agvColour(w.agv_id);
       const dim = sel && sel !== w.agv_id ? ' opacity="0.18"' : '';
-      const cls = w.kind === 'route' && !w.tNode ? 'g-bar pass' : 'g-bar';
+      const cls = w.kind === 'route' && !w.tNode ? 'g-bar pass' : closed ? 'g-bar closed' : 'g-bar';
       const by = y + 3; const bh = GANTT.rowH - 6;
-      const title = `<title>${esc(w.agv_id)} · ${esc(w.kind)} · node ${esc(w.node)}\n${esc(fmtSpan(w.start, w.end))}${w.atime !== null && w.atime !== undefined ? `\nat the node ${esc(fmtT(w.atime))} – ${esc(fmtT(w.dtime))}${w.tNode ? ' (stopped)' : ' (passing)'}` : ''}</title>`;
+      const title = `<title>${closed ? `closed (${esc(w.agv_id)})` : `${esc(w.agv_id)} · ${esc(w.kind)}`} · node ${esc(w.node)}\n${esc(fmtSpan(w.start, w.end))}${w.atime !== null && w.atime !== undefined ? `\nat the node ${esc(fmtT(w.atime))} – ${esc(fmtT(w.dtime))}${w.tNode ? ' (stopped)' : ' (passing)'}` : ''}</title>`;
       out.push(`<g${dim} data-node="${esc(key)}"><rect class="${cls}" data-win="${esc(w.id)}" x="${x0.toFixed(1)}" y="${by}" width="${Math.max(1.5, x1 - x0).toFixed(1)}" height="${bh}" rx="2" fill="${col}" stroke="${col}"/>`
         + (w.kind === 'hold' ? `<rect class="g-bar hold" x="${x0.toFixed(1)}" y="${by}" width="${Math.max(1.5, x1 - x0).toFixed(1)}" height="${bh}" rx="2"/>` : '')
+        + (closed ? `<rect class="g-bar closure" x="${x0.toFixed(1)}" y="${by}" width="${Math.max(1.5, x1 - x0).toFixed(1)}" height="${bh}" rx="2"/>` : '')
         + (w.kind === 'idle' ? `<text x="${(x0 + 4).toFixed(1)}" y="${y + GANTT.rowH / 2}" font-size="10" fill="#fff" dominant-baseline="central" font-weight="700">idle ${esc(w.agv_id)}</text>` : '')
         + (e === null ? `<path class="g-open" d="M${plotR} ${by - 1}l7 ${bh / 2 + 1}l-7 ${bh / 2 + 1}z" fill="${col}"/>` : '')
         + (s === null ? `<path class="g-open" d="M${plotL} ${by - 1}l-7 ${bh / 2 + 1}l7 ${bh / 2 + 1}z" fill="${col}"/>` : '')

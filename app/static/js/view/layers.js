@@ -1,9 +1,10 @@
 // @ts-check
-/* view/layers — what is drawn over the map on every change: holds and idle AGVs, the routes
+/* view/layers — what is drawn over the map on every change: closures, holds and idle AGVs, the routes
  * (the released part solid, the rest dashed, who waits for whom, where a route is blocked),
  * the dry-run preview and the selected node's ring. Routes are keyed by AGV: a redraw
  * rebuilds only the ones whose route changed. */
 
+import { closureWhat } from '../closures.js';
 import { agvColour, agvSlot, esc, fmtSpan, fmtStart, fmtT, r3, waitText } from '../format.js';
 import { nodeXY } from '../geometry.js';
 import { isNow } from '../motion.js';
@@ -34,6 +35,45 @@ export function drawHolds() {
       + `<text class="idle-text" x="${r3(p[0])}" y="${r3(p[1])}" font-size="${r3(U * 0.2)}" fill="${col}">idle</text>`
       + `<text class="agv-label" x="${r3(p[0])}" y="${r3(p[1] - U * 0.5)}" font-size="${r3(U * 0.26)}" stroke-width="${r3(U * 0.06)}">${esc(w.agv_id)}</text>`
       + `<title>${esc(w.agv_id)} idle at node ${esc(w.node)} since ${esc(fmtStart(w.start))}</title></g>`);
+  }
+  layer.innerHTML = out.join('');
+}
+
+/** A closure in words, for its tooltip.  @param {import('../types.js').Closure} c */
+function closureTitle(c) {
+  const waits = (c.waiting_for || []).map(waitText).join(', ');
+  return `closure ${c.id} (${c.state || 'active'}): ${closureWhat(c)}, ${fmtSpan(c.start, c.end)}`
+    + `${c.reason ? ` — ${c.reason}` : ''}${waits ? `; waits for ${waits} to leave` : ''}`
+    + `${(c.affected || []).length ? `; affects ${(c.affected || []).join(', ')}` : ''}; click to reopen`;
+}
+
+/** Closed lanes (a broad red band crossed at its middle) and closed nodes (a red disc
+ *  crossed out); a pending closure (AGVs still have to leave) dashed and paler. */
+export function drawClosures() {
+  const g = state.geo; const layer = $('#layer-closures');
+  if (!g) { layer.innerHTML = ''; return; }
+  const U = g.U; const out = [];
+  const q = U * 0.13;
+  /** @param {number} x @param {number} y @param {number} k */
+  const cross = (x, y, k) => `M${r3(x - k)} ${r3(y - k)}L${r3(x + k)} ${r3(y + k)}M${r3(x - k)} ${r3(y + k)}L${r3(x + k)} ${r3(y - k)}`;
+  for (const c of state.closures.values()) {
+    const cls = c.state === 'pending' ? ' pending' : '';
+    const title = `<title>${esc(closureTitle(c))}</title>`;
+    for (const l of c.lanes || []) {
+      const a = nodeXY(g, l[0]); const b = nodeXY(g, l[1]);
+      if (!a || !b) continue;
+      const mx = (a[0] + b[0]) / 2; const my = (a[1] + b[1]) / 2;
+      out.push(`<g class="closure closure-lane${cls}" data-closure="${esc(c.id)}" data-lane="${esc(l[0])}|${esc(l[1])}">`
+        + `<path class="closure-band" d="M${r3(a[0])} ${r3(a[1])}L${r3(b[0])} ${r3(b[1])}" stroke-width="${r3(U * 0.16)}"/>`
+        + `<path class="closure-x" d="${cross(mx, my, q)}" stroke-width="${r3(U * 0.05)}"/>${title}</g>`);
+    }
+    for (const n of c.nodes || []) {
+      const p = nodeXY(g, n);
+      if (!p) continue;
+      out.push(`<g class="closure closure-node${cls}" data-closure="${esc(c.id)}" data-node="${esc(n)}">`
+        + `<circle class="closure-disc" cx="${r3(p[0])}" cy="${r3(p[1])}" r="${r3(U * 0.27)}" stroke-width="${r3(U * 0.05)}"/>`
+        + `<path class="closure-x" d="${cross(p[0], p[1], U * 0.15)}" stroke-width="${r3(U * 0.05)}"/>${title}</g>`);
+    }
   }
   layer.innerHTML = out.join('');
 }

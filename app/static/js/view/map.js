@@ -2,12 +2,14 @@
 /* view/map — the map itself: its static layer (cells, lanes, one-way arrows, nodes: a
  * handful of <path>s built once per map), pan and zoom (the viewBox, in the store), sizes
  * in screen pixels, node ids (only those in view, only when big enough to read), and
- * clicks on nodes (select one, or fill the route form's start/goal). */
+ * clicks on nodes (select one, or fill the route form's start/goal) and on nodes and lanes
+ * (close one in "Close…" mode; reopen a closed one in any mode). */
 
-import { cellXY, nearestNode } from '../geometry.js';
+import { cellXY, nearestNode, pickAt } from '../geometry.js';
 import { esc, r3 } from '../format.js';
 import { notify, selectNode, setPick, setView, state } from '../store.js';
 import { setMarkerScale } from './agvs.js';
+import { hidePop, offer } from './closure-form.js';
 import { $, input } from './dom.js';
 import { scrollToNode } from './gantt.js';
 import { fillPicked } from './route-form.js';
@@ -145,7 +147,8 @@ function zoomAt(factor, cx, cy) {
   notify('view');
 }
 
-/** A click (not a drag) on the map: pick a node for the form, or select it.
+/** A click (not a drag) on the map: pick a node for the form; in "Close…" mode close the
+ *  node or lane clicked; else select the node (and offer to reopen what is closed there).
  *  @param {PointerEvent} e */
 function onMapClick(e) {
   const p = toMap(e.clientX, e.clientY);
@@ -159,6 +162,12 @@ function onMapClick(e) {
     notify('pick');
     return;
   }
+  const hit = pickAt(g, p.x, p.y);
+  const target = !hit ? null : 'node' in hit ? { nodes: [g.ids[hit.node]], lanes: [] }
+    : { nodes: [], lanes: [[g.ids[hit.lane.a], g.ids[hit.lane.b]]] };
+  const at = { x: e.clientX, y: e.clientY };
+  if (state.closing) { if (target) offer(target, at, true); return; }
+  if (target) offer(target, at, false); else hidePop();
   const key = i === null ? null : String(g.ids[i]);
   selectNode(key);
   notify('node');
