@@ -3,7 +3,9 @@
 import assert from 'node:assert/strict';
 import { describe, test } from 'node:test';
 
-import { arcLength, buildGeometry, cellXY, nearestNode, nodeXY, parseNode } from '../../../app/static/js/geometry.js';
+import {
+  arcLength, buildGeometry, cellXY, nearestNode, nodeXY, parseNode, pickAt, segmentDistance,
+} from '../../../app/static/js/geometry.js';
 
 const GRID = {
   id: 'g', kind: 'grid', node_count: 5, arc_count: 7, rows: 2, cols: 3, spacing: 2,
@@ -70,5 +72,38 @@ describe('buildGeometry', () => {
     assert.equal(parseNode(g, 'dock'), 'dock');
     const named = buildGeometry({ ...GRID, nodes: [{ id: '007', x: 0, y: 0 }], arcs: [] });
     assert.equal(parseNode(named, '007'), '007');
+  });
+});
+
+describe('picking a lane by a click', () => {
+  test('segmentDistance: to the nearest point of the segment, ends included', () => {
+    assert.equal(segmentDistance(1, 1, 0, 0, 2, 0), 1); // above the middle
+    assert.equal(segmentDistance(-3, 4, 0, 0, 2, 0), 5); // beyond the start: to the end point
+    assert.equal(segmentDistance(5, 4, 0, 0, 2, 0), 5); // beyond the end
+    assert.equal(segmentDistance(1, 0, 0, 0, 2, 0), 0); // on it
+    assert.ok(Math.abs(segmentDistance(0, 2, 0, 0, 2, 2) - Math.SQRT2) < 1e-12); // a diagonal
+    assert.equal(segmentDistance(3, 4, 0, 0, 0, 0), 5); // a segment of no length: a point
+  });
+
+  // GRID: nodes 1 (0,2), 2 (2,2), 3 (4,2), 4 (0,0), 6 (4,0), drawn at (x, -y); U = 2.
+  const g = buildGeometry(GRID);
+  const laneIds = (hit) => [g.ids[hit.lane.a], g.ids[hit.lane.b]];
+
+  test('near a node: the node; along a lane: the lane', () => {
+    assert.deepEqual(pickAt(g, 2.3, -2.2), { node: 1 }); // node 2 (index 1), 0.36 away (0.28 U = 0.56)
+    assert.deepEqual(laneIds(pickAt(g, 1, -2.3)), [1, 2]); // the middle of 1–2, a little off it
+    assert.deepEqual(laneIds(pickAt(g, 3.2, -1.6)), [2, 3]);
+    assert.deepEqual(laneIds(pickAt(g, 0.2, -0.9)), [1, 4]); // the vertical lane
+    assert.deepEqual(laneIds(pickAt(g, 4.1, -1)), [3, 6]); // a one-way lane too
+  });
+
+  test('too far from every node and lane: nothing', () => {
+    assert.equal(pickAt(g, 2, -1), null); // the middle of a cell: 1 from lane 1–2 (0.25 U = 0.5)
+    assert.equal(pickAt(g, 2, 0), null); // the blocked cell
+    assert.equal(pickAt(null, 0, 0), null);
+  });
+
+  test('a node wins over the lanes that meet there', () => {
+    assert.deepEqual(pickAt(g, 0.3, -1.8), { node: 0 }); // node 1, beside lanes 1–2 and 1–4
   });
 });

@@ -4,8 +4,9 @@ import assert from 'node:assert/strict';
 import { beforeEach, describe, test } from 'node:test';
 
 import {
-  applyEvent, beginMapLoad, dropAgv, notify, reindex, replaceWindowsOf, selectNode, setMap,
-  setPreview, setRoute, setSnapshot, setTime, state, subscribe, toggleDelay, toggleProgress,
+  applyEvent, beginMapLoad, dropAgv, dropClosure, notify, reindex, replaceWindowsOf, selectNode,
+  setClosing, setClosure, setMap, setPreview, setRoute, setSnapshot, setTime, state, subscribe,
+  toggleDelay, toggleProgress,
 } from '../../../app/static/js/store.js';
 
 /** A 2 × 3 grid as `GET v1/maps/{id}?include=geometry` answers it (node 5 blocked). */
@@ -31,6 +32,10 @@ const windowsOf = (rt) => rt.steps.map((s, i) => ({ id: `${rt.agv_id}-${i}`, kin
 
 const idle = (agv, node, start = 0) => ({ id: `idle-${agv}`, kind: 'idle', node, agv_id: agv, start, end: null });
 const hold = (id, holder, node, start, end) => ({ id, kind: 'hold', node, agv_id: holder, start, end, state: 'active' });
+/** A closure resource, and the window it holds at a closed node (its id as the holder). */
+const closure = (id, nodes, lanes = [], state = 'active', extra = {}) => ({ id, nodes, lanes, start: 12, end: null,
+  reason: 'spill', state, affected: [], waiting_for: [], replanned: [], ...extra });
+const closedAt = (cid, node, start = 12, end = null) => ({ id: `r-${cid}-${node}`, kind: 'closure', node, agv_id: cid, start, end });
 
 // The store is one per page (a module's state): every test starts from a fresh map.
 describe('store', () => {
@@ -219,6 +224,77 @@ describe('store', () => {
       setSnapshot([route('AGV1', [1, 2], 0)], []);
       reindex();
       assert.equal(state.time, state.t1);
+    });
+  });
+
+  describe('closures', () => {
+    test('loaded with the snapshot, replaced by the next one; a snapshot without them keeps them', () => {
+      setSnapshot([], [closedAt('c-1', 2)], [closure('c-1', [2]), closure('c-2', [], [[1, 2]], 'pending')]);
+      assert.deepEqual([...state.closures.values()].map((c) => c.id), ['c-1', 'c-2']);
+      assert.deepEqual(state.closures.atLane(2, 1).map((c) => c.id), ['c-2']);
+      setSnapshot([], [], [closure('c-3', [4])]);
+      assert.deepEqual([...state.closures.values()].map((c) => c.id), ['c-3']);
+      setSnapshot([], []); // the closures could not be read: the page keeps what it knew
+      assert.equal(state.closures.size, 1);
+    });
+
+    test('a new map forgets them, and the close mode stays as the operator set it', () => {
+      setClosure(closure('c-1', [2]));
+      setClosing(true);
+      beginMapLoad('other');
+      assert.equal(state.closures.size, 0);
+      assert.equal(state.closing, true);
+      setClosing(false);
+      assert.equal(state.closing, false);
+    });
+
+    test('closure.added: the closure now, its windows (held under its id) re-read', () => {
+      const c = closure('c-1', [2], [[1, 4]], 'pending', { affected: ['AGV1'], waiting_for: [{ node: 2, agv_id: 'AGV1' }] });
+      assert.deepEqual(applyEvent('closure.added', c), { agvs: ['c-1'], full: false });
+      assert.equal(state.closures.get('c-1').state, 'pending');
+      assert.deepEqual(state.closures.atNode(2).map((x) => x.id), ['c-1']);
+      assert.deepEqual(state.closures.atLane(4, 1).map((x) => x.id), ['c-1']);
+    });
+
+    test('closure.active: the same closure, active, still indexed once', () => {
+      applyEvent('closure.added', closure('c-1', [2], [], 'pending'));
+      assert.deepEqual(applyEvent('closure.active', { ...closure('c-1', [2]), state: undefined }), { agvs: ['c-1'], full: false });
+      assert.equal(state.closures.size, 1);
+      assert.equal(state.closures.get('c-1').state, 'active');
+      assert.equal(state.closures.atNode(2).length, 1);
+    });
+
+    test('closure.removed: the closure goes with its windows, nothing to re-read', () => {
+      const a = route('AGV1', [1, 2, 3]);
+      setSnapshot([a], [...windowsOf(a), closedAt('c-1', 6), closedAt('c-1', 4)], [closure('c-1', [6, 4])]);
+      assert.deepEqual(applyEvent('closure.removed', { id: 'c-1' }), { agvs: [], full: false });
+      assert.equal(state.closures.size, 0);
+      assert.deepEqual(state.windows.ofAgv('c-1'), []);
+      assert.equal(state.windows.size, 3); // the route's stay
+      assert.deepEqual(state.closures.atNode(6), []);
+      // Of a closure the page does not know: nothing breaks.
+      assert.deepEqual(applyEvent('closure.removed', { id: 'c-9' }), { agvs: [], full: false });
+    });
+
+    test('closure events without an id: re-read everything', () => {
+      for (const type of ['closure.added', 'closure.active', 'closure.removed']) {
+        assert.deepEqual(applyEvent(type, { nodes: [2] }), { agvs: [], full: true }, type);
+      }
+      assert.equal(state.closures.size, 0);
+    });
+
+    test('windows of kind closure: on their node, in the span, neither holds nor AGVs', () => {
+      const a = route('AGV1', [1, 2], 0);
+      setSnapshot([a], [...windowsOf(a), closedAt('c-1', 6, 30, 50)], [closure('c-1', [6])]);
+      const idx = reindex();
+      assert.deepEqual(idx.rows, ['1', '2', '6']); // a Gantt row for the closed node
+      assert.deepEqual(state.windows.atNode('6').map((w) => w.kind), ['closure']);
+      assert.deepEqual(idx.holds, []);
+      assert.equal(idx.holdsBy.has('c-1'), false);
+      assert.deepEqual(idx.agvs, ['AGV1']);
+      assert.ok(state.t1 > 50, String(state.t1)); // the slider reaches its end
+      dropClosure('c-1');
+      assert.deepEqual(reindex().rows, ['1', '2']);
     });
   });
 
