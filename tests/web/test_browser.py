@@ -63,13 +63,33 @@ def browser() -> Iterator[Any]:
             b.close()
 
 
+def has_closures(url: str) -> bool:
+    """Whether the service at `url` has the closures API (its route in the OpenAPI)."""
+    paths = httpx.get(f"{url}/openapi.json", timeout=10).json().get("paths", {})
+    return "/v1/maps/{map_id}/closures" in paths
+
+
 class Console:
-    """Console errors and uncaught exceptions of a page."""
+    """Console errors and uncaught exceptions of a page. A service without the closures API
+    answers the page's `GET …/closures` with 404, which the page copes with: that line is
+    not an error of the page there."""
 
     def __init__(self, page: Any) -> None:
         self.errors: list[str] = []
-        page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        self._closures: bool | None = None
+        page.on("console", self._on_console)
         page.on("pageerror", lambda e: self.errors.append(f"uncaught: {e}"))
+
+    def _on_console(self, m: Any) -> None:
+        if m.type != "error":
+            return
+        where = str((m.location or {}).get("url", ""))
+        if "status of 404" in m.text and where.endswith("/closures"):
+            if self._closures is None:
+                self._closures = has_closures(where.split("/v1/", 1)[0])
+            if not self._closures:
+                return
+        self.errors.append(m.text)
 
 
 def open_page(browser: Any, url: str) -> tuple[Any, Any, Console]:
@@ -430,3 +450,106 @@ def test_page_shows_release_waits_blocks_and_reports_delays(server: str, browser
     assert httpx.get(f"{base}/routes/B").json()["blocked"] is None
     assert console.errors == [], console.errors
     ctx.close()
+
+
+# -- closures -----------------------------------------------------------------------------------
+def grid_xy(n: int, cols: int = 8, rows: int = 8) -> tuple[float, float]:
+    """Map coordinates of node n of a grid of spacing 1 (1 = top left, row by row)."""
+    return float((n - 1) % cols), float(rows - 1 - (n - 1) // cols)
+
+
+def test_page_closes_and_reopens_lanes_and_nodes(server: str, browser: Any) -> None:
+    """Issue 13, item 2: in "Close…" mode a click on a lane and on a node opens the confirm
+    form, which closes it; both are drawn and listed, a second window sees them live, a
+    click on a closed lane (in any mode) reopens it, the list's button reopens the node,
+    and a refusal is shown in words."""
+    if not has_closures(server):
+        pytest.skip("the closures API (POST/GET/DELETE /v1/maps/{map_id}/closures) is not "
+                    "in this service's OpenAPI yet")
+    base = f"{server}/v1/maps/hall-close"
+    httpx.post(f"{server}/v1/maps", json={"id": "hall-close", "grid": {"rows": 8, "cols": 8}}
+               ).raise_for_status()
+    httpx.post(f"{base}/routes", json={"agv_id": "A", "start": 1, "goal": 8, "start_time": 0}
+               ).raise_for_status()
+    ctx, page, console = open_page(browser, f"{server}/#map=hall-close")
+    wait_ready(page)
+    ctx2, other, console2 = open_page(browser, f"{server}/#map=hall-close")
+    wait_ready(other)
+    pop = page.locator("#closure-pop")
+
+    # Close mode on; a click on the middle of lane 17–18 opens the form for that lane.
+    page.click("#close-mode")
+    assert page.get_attribute("#close-mode", "aria-pressed") == "true"
+    assert page.is_visible("#close-hint")
+    (x17, y17), (x18, _) = grid_xy(17), grid_xy(18)
+    page.mouse.click(*node_point(page, (x17 + x18) / 2, y17))
+    pop.wait_for(state="visible")
+    assert "Close lane 17–18" in pop.inner_text()
+    pop.locator('input[name="reason"]').fill("spill")
+    pop.locator('[data-act="close"]').click()
+    page.wait_for_selector('#layer-closures g.closure-lane[data-lane="17|18"]', state="attached")
+    pop.wait_for(state="hidden")
+    page.wait_for_selector("#closures .closure-row")
+    assert "lane 17–18" in page.inner_text("#closures") and "spill" in page.inner_text("#closures")
+
+    # A node, by the keyboard once the form is open: type the reason, Enter sends it.
+    page.mouse.click(*node_point(page, *grid_xy(36)))
+    pop.wait_for(state="visible")
+    assert "Close node 36" in pop.inner_text()
+    page.keyboard.type("maintenance")
+    page.keyboard.press("Enter")
+    page.wait_for_selector('#layer-closures g.closure-node[data-node="36"]', state="attached")
+    page.wait_for_function("document.querySelectorAll('#closures .closure-row').length === 2")
+    assert page.inner_text("#closure-count") == "2"
+    items = httpx.get(f"{base}/closures").json()["items"]
+    assert sorted((tuple(map(tuple, c["lanes"])), tuple(c["nodes"])) for c in items) == [
+        ((), (36,)), (((17, 18),), ())], items
+    by_what = {("node" if c["nodes"] else "lane"): c for c in items}
+    assert by_what["lane"]["reason"] == "spill" and by_what["node"]["end"] is None
+    # Pending or active, the map says which.
+    for c in items:
+        sel = f'#layer-closures g.closure[data-closure="{c["id"]}"]'
+        assert page.locator(f"{sel}.pending").count() == (c["state"] == "pending"), c
+    # A closed node's window (kind "closure") in the Gantt chart, distinct from holds.
+    at36 = httpx.get(f"{base}/reservations", params={"node": 36}).json()["items"]
+    kinds = {w["kind"] for w in at36}
+    if "closure" in kinds:
+        page.wait_for_selector("#gantt-svg rect.g-bar.closure", state="attached")
+    page.screenshot(path=str(ARTIFACTS / "web-closures.png"))
+
+    # The second window got both live.
+    other.wait_for_selector('#layer-closures g.closure-node[data-node="36"]', state="attached")
+    other.wait_for_selector('#layer-closures g.closure-lane[data-lane="17|18"]', state="attached")
+    other.wait_for_selector('#events li[data-type="closure.added"]', state="attached")
+
+    # Esc ends the mode; a click on the closed lane still offers to reopen it.
+    page.keyboard.press("Escape")
+    assert page.get_attribute("#close-mode", "aria-pressed") == "false"
+    page.mouse.click(*node_point(page, (x17 + x18) / 2, y17))
+    pop.wait_for(state="visible")
+    assert "Lane 17–18 is closed" in pop.inner_text()
+    page.screenshot(path=str(ARTIFACTS / "web-closure-reopen.png"))
+    pop.locator("[data-reopen]").click()
+    page.wait_for_selector("#layer-closures g.closure-lane", state="detached")
+    page.wait_for_function("document.querySelectorAll('#closures .closure-row').length === 1")
+    other.wait_for_selector("#layer-closures g.closure-lane", state="detached")
+
+    # The list's button reopens the node.
+    page.click("#closures [data-reopen]")
+    page.wait_for_selector("#layer-closures g.closure", state="detached")
+    assert "Nothing closed" in page.inner_text("#closures")
+    assert httpx.get(f"{base}/closures").json()["items"] == []
+    other.wait_for_selector("#layer-closures g.closure", state="detached")
+    assert console.errors == [], console.errors
+    assert console2.errors == [], console2.errors
+
+    # Typed in the panel: a node the map does not have is refused (422), in words.
+    page.fill("#closure-target", "999")
+    page.press("#closure-target", "Enter")
+    pop.wait_for(state="visible")
+    pop.locator('[data-act="close"]').click()
+    page.wait_for_selector("#toast.toast--err:not([hidden])")
+    assert "Close node 999" in page.inner_text("#toast")
+    assert all("status of 4" in e for e in console.errors), console.errors
+    ctx.close()
+    ctx2.close()
