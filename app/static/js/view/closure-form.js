@@ -18,6 +18,8 @@ import { toast, toastProblem } from './toast.js';
 
 /** What the open form is about (null: it is closed). */
 let current = /** @type {Target | null} */ (null);
+/** Where it was opened (a screen point; null: the map's top left). */
+let openedAt = /** @type {{ x: number, y: number } | null} */ (null);
 /** Where the focus goes back to when the form closes. */
 let returnFocus = /** @type {HTMLElement | null} */ (null);
 
@@ -73,7 +75,7 @@ function reopenHtml(t, closed) {
 function show(t, html, at) {
   const f = pop();
   if (!current) returnFocus = /** @type {HTMLElement | null} */ (document.activeElement);
-  current = t;
+  current = t; openedAt = at;
   f.innerHTML = html;
   f.setAttribute('aria-label', f.querySelector('h3')?.textContent || 'Closure');
   f.hidden = false;
@@ -158,7 +160,7 @@ export function initClosureForm() {
     b.disabled = true;
     if (await reopen(/** @type {string} */ (b.dataset.reopen))) {
       const t = current;
-      if (t && closuresOf(t).length) offer(t, null, false); else hidePop();
+      if (t && closuresOf(t).length) offer(t, openedAt, false); else hidePop();
     } else b.disabled = false;
   });
   // Esc closes the form (and only the form: the page's own Esc handler does not see it).

@@ -2,6 +2,7 @@
 /* view/event-log — the "Events" panel: the last 60 events of the map's stream, newest first,
  * each with its id, type and what it was about. */
 
+import { closureWhat } from '../closures.js';
 import { esc, fmtT } from '../format.js';
 import { $ } from './dom.js';
 
@@ -15,6 +16,7 @@ export function logEvent(id, type, data) {
     what = `${d.agv_id ?? ''}${st.length ? `: ${st[0].node} → ${st[st.length - 1].node}` : ''}`;
   } else if (type === 'progress') what = `${d.agv_id ?? ''} at ${d.node !== undefined && d.node !== null ? `node ${d.node}` : fmtT(d.time)}${d.released !== undefined ? `, ${d.released} released` : ''}`;
   else if (type.startsWith('hold.')) what = `${d.agv_id ?? ''} at node ${d.node ?? '?'}`;
+  else if (type.startsWith('closure.')) what = `${d.id ?? ''}: ${closureWhat(d)}${d.state && type !== 'closure.removed' ? ` (${d.state})` : ''}`;
   else if (type.startsWith('agv.')) what = `${d.agv_id ?? ''}${d.node !== undefined ? ` at node ${d.node}` : ''}`;
   else if (type === 'reset') what = 'missed too much: reloading';
   const li = document.createElement('li');
