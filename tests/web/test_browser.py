@@ -486,17 +486,20 @@ def test_page_closes_and_reopens_lanes_and_nodes(server: str, browser: Any) -> N
     pop.wait_for(state="visible")
     assert "Close lane 17–18" in pop.inner_text()
     pop.locator('input[name="reason"]').fill("spill")
+    pop.locator('input[name="from"]').fill("0")  # the map's times (empty: the server's now)
     pop.locator('[data-act="close"]').click()
     page.wait_for_selector('#layer-closures g.closure-lane[data-lane="17|18"]', state="attached")
     pop.wait_for(state="hidden")
     page.wait_for_selector("#closures .closure-row")
     assert "lane 17–18" in page.inner_text("#closures") and "spill" in page.inner_text("#closures")
 
-    # A node, by the keyboard once the form is open: type the reason, Enter sends it.
+    # A node, by the keyboard once the form is open: the reason, Tab, the start, Enter.
     page.mouse.click(*node_point(page, *grid_xy(36)))
     pop.wait_for(state="visible")
     assert "Close node 36" in pop.inner_text()
     page.keyboard.type("maintenance")
+    page.keyboard.press("Tab")
+    page.keyboard.type("2")
     page.keyboard.press("Enter")
     page.wait_for_selector('#layer-closures g.closure-node[data-node="36"]', state="attached")
     page.wait_for_function("document.querySelectorAll('#closures .closure-row').length === 2")
@@ -505,7 +508,8 @@ def test_page_closes_and_reopens_lanes_and_nodes(server: str, browser: Any) -> N
     assert sorted((tuple(map(tuple, c["lanes"])), tuple(c["nodes"])) for c in items) == [
         ((), (36,)), (((17, 18),), ())], items
     by_what = {("node" if c["nodes"] else "lane"): c for c in items}
-    assert by_what["lane"]["reason"] == "spill" and by_what["node"]["end"] is None
+    assert by_what["lane"]["reason"] == "spill" and by_what["lane"]["start"] == 0
+    assert by_what["node"]["start"] == 2 and by_what["node"]["end"] is None
     # Pending or active, the map says which.
     for c in items:
         sel = f'#layer-closures g.closure[data-closure="{c["id"]}"]'

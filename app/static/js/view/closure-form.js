@@ -54,8 +54,8 @@ const label = (t) => closureWhat(t);
 function closeHtml(t) {
   return `<h3>Close ${esc(label(t))}</h3>`
     + '<label class="field"><span>Reason</span><input name="reason" placeholder="e.g. spill, maintenance"></label>'
-    + '<div class="closure-times"><label class="field"><span>from (s)</span><input name="from" inputmode="decimal" placeholder="now"></label>'
-    + '<label class="field"><span>to (s)</span><input name="to" inputmode="decimal" placeholder="open-ended"></label></div>'
+    + '<div class="closure-times"><label class="field"><span>from (s)</span><input name="from" inputmode="decimal" placeholder="now" title="empty: now on the server clock"></label>'
+    + '<label class="field"><span>to (s)</span><input name="to" inputmode="decimal" placeholder="open-ended" title="empty: until reopened"></label></div>'
     + '<label class="check"><input type="checkbox" name="replan"> replan the routes that meet it</label>'
     + '<div class="form-actions"><button class="btn btn--small" type="button" data-act="cancel">Cancel</button>'
     + `<button class="btn btn--small btn--primary" type="submit" data-act="close">Close ${esc(label(t))}</button></div>`;
