@@ -544,6 +544,25 @@ def test_page_closes_and_reopens_lanes_and_nodes(server: str, browser: Any) -> N
     assert "Nothing closed" in page.inner_text("#closures")
     assert httpx.get(f"{base}/closures").json()["items"] == []
     other.wait_for_selector("#layer-closures g.closure", state="detached")
+
+    # Another client closes node 5, on A's route, re-planning it: the page shows it live,
+    # with the AGV it affects; the node panel's button reopens it.
+    r = httpx.post(f"{base}/closures", json={"nodes": [5], "start": 0, "replan": True,
+                                              "reason": "forklift"})
+    assert r.status_code == 201, r.text
+    c5 = r.json()
+    page.wait_for_selector(f'#closures .closure-row[data-closure="{c5["id"]}"]')
+    assert "affects A" in page.inner_text("#closures")
+    page.wait_for_selector('#layer-closures g.closure-node[data-node="5"]', state="attached")
+    page.mouse.click(*node_point(page, *grid_xy(5)))
+    pop.wait_for(state="visible")
+    assert "Node 5 is closed" in pop.inner_text()
+    page.keyboard.press("Escape")  # closes the offer only
+    pop.wait_for(state="hidden")
+    page.wait_for_selector(f'#node-info [data-reopen="{c5["id"]}"]')
+    page.click(f'#node-info [data-reopen="{c5["id"]}"]')
+    page.wait_for_selector("#layer-closures g.closure", state="detached")
+    assert httpx.get(f"{base}/closures").json()["items"] == []
     assert console.errors == [], console.errors
     assert console2.errors == [], console2.errors
 
