@@ -576,3 +576,43 @@ def test_page_closes_and_reopens_lanes_and_nodes(server: str, browser: Any) -> N
     assert all("status of 4" in e for e in console.errors), console.errors
     ctx.close()
     ctx2.close()
+
+
+def test_page_shows_a_pending_closure_until_it_is_active(server: str, browser: Any) -> None:
+    """By keyboard alone (the Closures panel's field, then the form): a node that A's
+    released route still has to pass is closed pending, drawn so and listed as waiting for
+    A; once A reports that it has passed, the closure is active (`closure.active`)."""
+    if not has_closures(server):
+        pytest.skip("the closures API (POST/GET/DELETE /v1/maps/{map_id}/closures) is not "
+                    "in this service's OpenAPI yet")
+    base = f"{server}/v1/maps/hall-pending"
+    httpx.post(f"{server}/v1/maps", json={"id": "hall-pending", "grid": {"rows": 8, "cols": 8},
+                                          "execution": "confirmed"}).raise_for_status()
+    httpx.post(f"{base}/routes", json={"agv_id": "A", "start": 1, "goal": 8, "start_time": 0}
+               ).raise_for_status()
+    ctx, page, console = open_page(browser, f"{server}/#map=hall-pending")
+    wait_ready(page)
+    page.focus("#closure-target")
+    page.keyboard.type("2")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("#closure-pop:not([hidden])")
+    assert "Close node 2" in page.inner_text("#closure-pop")
+    page.keyboard.type("inspection")  # the focus is in the form's first field
+    page.keyboard.press("Tab")
+    page.keyboard.type("0")
+    page.keyboard.press("Enter")
+    page.wait_for_selector('#layer-closures g.closure-node.pending[data-node="2"]',
+                           state="attached")
+    row = page.locator("#closures .closure-row")
+    assert "pending" in row.inner_text() and "waits for A at node 2" in row.inner_text()
+    assert "pending" in page.inner_text("#toast")
+    assert page.evaluate("document.activeElement.id") == "closure-target"  # focus back
+    page.screenshot(path=str(ARTIFACTS / "web-closure-pending.png"))
+
+    httpx.post(f"{base}/agvs/A/progress", json={"node": 3, "time": 2.5}).raise_for_status()
+    page.wait_for_selector('#events li[data-type="closure.active"]', state="attached")
+    page.wait_for_selector('#layer-closures g.closure-node[data-node="2"]:not(.pending)',
+                           state="attached")
+    assert "active" in row.inner_text() and "waits for" not in row.inner_text()
+    assert console.errors == [], console.errors
+    ctx.close()
