@@ -63,33 +63,13 @@ def browser() -> Iterator[Any]:
             b.close()
 
 
-def has_closures(url: str) -> bool:
-    """Whether the service at `url` has the closures API (its route in the OpenAPI)."""
-    paths = httpx.get(f"{url}/openapi.json", timeout=10).json().get("paths", {})
-    return "/v1/maps/{map_id}/closures" in paths
-
-
 class Console:
-    """Console errors and uncaught exceptions of a page. A service without the closures API
-    answers the page's `GET …/closures` with 404, which the page copes with: that line is
-    not an error of the page there."""
+    """Console errors and uncaught exceptions of a page."""
 
     def __init__(self, page: Any) -> None:
         self.errors: list[str] = []
-        self._closures: bool | None = None
-        page.on("console", self._on_console)
+        page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: self.errors.append(f"uncaught: {e}"))
-
-    def _on_console(self, m: Any) -> None:
-        if m.type != "error":
-            return
-        where = str((m.location or {}).get("url", ""))
-        if "status of 404" in m.text and where.endswith("/closures"):
-            if self._closures is None:
-                self._closures = has_closures(where.split("/v1/", 1)[0])
-            if not self._closures:
-                return
-        self.errors.append(m.text)
 
 
 def open_page(browser: Any, url: str) -> tuple[Any, Any, Console]:
@@ -463,9 +443,6 @@ def test_page_closes_and_reopens_lanes_and_nodes(server: str, browser: Any) -> N
     form, which closes it; both are drawn and listed, a second window sees them live, a
     click on a closed lane (in any mode) reopens it, the list's button reopens the node,
     and a refusal is shown in words."""
-    if not has_closures(server):
-        pytest.skip("the closures API (POST/GET/DELETE /v1/maps/{map_id}/closures) is not "
-                    "in this service's OpenAPI yet")
     base = f"{server}/v1/maps/hall-close"
     httpx.post(f"{server}/v1/maps", json={"id": "hall-close", "grid": {"rows": 8, "cols": 8}}
                ).raise_for_status()
@@ -582,9 +559,6 @@ def test_page_shows_a_pending_closure_until_it_is_active(server: str, browser: A
     """By keyboard alone (the Closures panel's field, then the form): a node that A's
     released route still has to pass is closed pending, drawn so and listed as waiting for
     A; once A reports that it has passed, the closure is active (`closure.active`)."""
-    if not has_closures(server):
-        pytest.skip("the closures API (POST/GET/DELETE /v1/maps/{map_id}/closures) is not "
-                    "in this service's OpenAPI yet")
     base = f"{server}/v1/maps/hall-pending"
     httpx.post(f"{server}/v1/maps", json={"id": "hall-pending", "grid": {"rows": 8, "cols": 8},
                                           "execution": "confirmed"}).raise_for_status()

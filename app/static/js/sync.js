@@ -7,21 +7,19 @@ import { replaceWindowsOf, setRoute, setSnapshot, state } from './store.js';
 import { toastProblem } from './view/toast.js';
 
 /** Replace routes, windows and closures with the service's. False when they could not be
- *  read, or another map was chosen meanwhile (`seq` is the load it belongs to). A service
- *  without closures (404/405 for them) has none.
+ *  read, or another map was chosen meanwhile (`seq` is the load it belongs to).
  *  @param {number} [seq] @returns {Promise<boolean>} */
 export async function loadState(seq = state.loadSeq) {
   const [routes, res, cls] = await Promise.all([api('GET', mapPath('/routes')), api('GET', mapPath('/reservations')),
     api('GET', mapPath('/closures'))]);
   if (seq !== state.loadSeq) return false;
-  if (!routes.ok || !res.ok) {
-    toastProblem('Could not load the map state', routes.ok ? res : routes);
+  const failed = [routes, res, cls].find((r) => !r.ok);
+  if (failed) {
+    toastProblem('Could not load the map state', failed);
     return false;
   }
-  const none = cls.status === 404 || cls.status === 405;
-  if (!cls.ok && !none) toastProblem('Could not load the closures', cls);
   setSnapshot((routes.data && routes.data.items) || [], (res.data && res.data.items) || [],
-    cls.ok ? (cls.data && cls.data.items) || [] : (none ? [] : undefined));
+    (cls.data && cls.data.items) || []);
   return true;
 }
 
