@@ -430,3 +430,163 @@ def test_page_shows_release_waits_blocks_and_reports_delays(server: str, browser
     assert httpx.get(f"{base}/routes/B").json()["blocked"] is None
     assert console.errors == [], console.errors
     ctx.close()
+
+
+# -- closures -----------------------------------------------------------------------------------
+def grid_xy(n: int, cols: int = 8, rows: int = 8) -> tuple[float, float]:
+    """Map coordinates of node n of a grid of spacing 1 (1 = top left, row by row)."""
+    return float((n - 1) % cols), float(rows - 1 - (n - 1) // cols)
+
+
+def test_page_closes_and_reopens_lanes_and_nodes(server: str, browser: Any) -> None:
+    """Issue 13, item 2: in "Close…" mode a click on a lane and on a node opens the confirm
+    form, which closes it; both are drawn and listed, a second window sees them live, a
+    click on a closed lane (in any mode) reopens it, the list's button reopens the node,
+    and a refusal is shown in words."""
+    base = f"{server}/v1/maps/hall-close"
+    httpx.post(f"{server}/v1/maps", json={"id": "hall-close", "grid": {"rows": 8, "cols": 8}}
+               ).raise_for_status()
+    httpx.post(f"{base}/routes", json={"agv_id": "A", "start": 1, "goal": 8, "start_time": 0}
+               ).raise_for_status()
+    ctx, page, console = open_page(browser, f"{server}/#map=hall-close")
+    wait_ready(page)
+    ctx2, other, console2 = open_page(browser, f"{server}/#map=hall-close")
+    wait_ready(other)
+    pop = page.locator("#closure-pop")
+
+    # Close mode on; a click on the middle of lane 17–18 opens the form for that lane.
+    page.click("#close-mode")
+    assert page.get_attribute("#close-mode", "aria-pressed") == "true"
+    assert page.is_visible("#close-hint")
+    (x17, y17), (x18, _) = grid_xy(17), grid_xy(18)
+    page.mouse.click(*node_point(page, (x17 + x18) / 2, y17))
+    pop.wait_for(state="visible")
+    assert "Close lane 17–18" in pop.inner_text()
+    pop.locator('input[name="reason"]').fill("spill")
+    pop.locator('input[name="from"]').fill("0")  # the map's times (empty: the server's now)
+    pop.locator('[data-act="close"]').click()
+    page.wait_for_selector('#layer-closures g.closure-lane[data-lane="17|18"]', state="attached")
+    pop.wait_for(state="hidden")
+    page.wait_for_selector("#closures .closure-row")
+    assert "lane 17–18" in page.inner_text("#closures") and "spill" in page.inner_text("#closures")
+
+    # A node, by the keyboard once the form is open: the reason, Tab, the start, Enter.
+    page.mouse.click(*node_point(page, *grid_xy(36)))
+    pop.wait_for(state="visible")
+    assert "Close node 36" in pop.inner_text()
+    page.keyboard.type("maintenance")
+    page.keyboard.press("Tab")
+    page.keyboard.type("2")
+    page.keyboard.press("Enter")
+    page.wait_for_selector('#layer-closures g.closure-node[data-node="36"]', state="attached")
+    page.wait_for_function("document.querySelectorAll('#closures .closure-row').length === 2")
+    assert page.inner_text("#closure-count") == "2"
+    items = httpx.get(f"{base}/closures").json()["items"]
+    assert sorted((tuple(map(tuple, c["lanes"])), tuple(c["nodes"])) for c in items) == [
+        ((), (36,)), (((17, 18),), ())], items
+    by_what = {("node" if c["nodes"] else "lane"): c for c in items}
+    assert by_what["lane"]["reason"] == "spill" and by_what["lane"]["start"] == 0
+    assert by_what["node"]["start"] == 2 and by_what["node"]["end"] is None
+    # Pending or active, the map says which.
+    for c in items:
+        sel = f'#layer-closures g.closure[data-closure="{c["id"]}"]'
+        assert page.locator(f"{sel}.pending").count() == (c["state"] == "pending"), c
+    # A closed node's window (kind "closure") in the Gantt chart, distinct from holds.
+    at36 = httpx.get(f"{base}/reservations", params={"node": 36}).json()["items"]
+    kinds = {w["kind"] for w in at36}
+    if "closure" in kinds:
+        page.wait_for_selector("#gantt-svg rect.g-bar.closure", state="attached")
+    page.screenshot(path=str(ARTIFACTS / "web-closures.png"))
+
+    # The second window got both live.
+    other.wait_for_selector('#layer-closures g.closure-node[data-node="36"]', state="attached")
+    other.wait_for_selector('#layer-closures g.closure-lane[data-lane="17|18"]', state="attached")
+    other.wait_for_selector('#events li[data-type="closure.added"]', state="attached")
+
+    # Esc ends the mode; a click on the closed lane still offers to reopen it.
+    page.keyboard.press("Escape")
+    assert page.get_attribute("#close-mode", "aria-pressed") == "false"
+    page.mouse.click(*node_point(page, (x17 + x18) / 2, y17))
+    pop.wait_for(state="visible")
+    assert "Lane 17–18 is closed" in pop.inner_text()
+    page.screenshot(path=str(ARTIFACTS / "web-closure-reopen.png"))
+    pop.locator("[data-reopen]").click()
+    page.wait_for_selector("#layer-closures g.closure-lane", state="detached")
+    page.wait_for_function("document.querySelectorAll('#closures .closure-row').length === 1")
+    other.wait_for_selector("#layer-closures g.closure-lane", state="detached")
+
+    # The list's button reopens the node.
+    page.click("#closures [data-reopen]")
+    page.wait_for_selector("#layer-closures g.closure", state="detached")
+    assert "Nothing closed" in page.inner_text("#closures")
+    assert httpx.get(f"{base}/closures").json()["items"] == []
+    other.wait_for_selector("#layer-closures g.closure", state="detached")
+
+    # Another client closes node 5, on A's route, re-planning it: the page shows it live,
+    # with the AGV it affects; the node panel's button reopens it.
+    r = httpx.post(f"{base}/closures", json={"nodes": [5], "start": 0, "replan": True,
+                                              "reason": "forklift"})
+    assert r.status_code == 201, r.text
+    c5 = r.json()
+    page.wait_for_selector(f'#closures .closure-row[data-closure="{c5["id"]}"]')
+    assert "affects A" in page.inner_text("#closures")
+    page.wait_for_selector('#layer-closures g.closure-node[data-node="5"]', state="attached")
+    page.mouse.click(*node_point(page, *grid_xy(5)))
+    pop.wait_for(state="visible")
+    assert "Node 5 is closed" in pop.inner_text()
+    page.keyboard.press("Escape")  # closes the offer only
+    pop.wait_for(state="hidden")
+    page.wait_for_selector(f'#node-info [data-reopen="{c5["id"]}"]')
+    page.click(f'#node-info [data-reopen="{c5["id"]}"]')
+    page.wait_for_selector("#layer-closures g.closure", state="detached")
+    assert httpx.get(f"{base}/closures").json()["items"] == []
+    assert console.errors == [], console.errors
+    assert console2.errors == [], console2.errors
+
+    # Typed in the panel: a node the map does not have is refused (422), in words.
+    page.fill("#closure-target", "999")
+    page.press("#closure-target", "Enter")
+    pop.wait_for(state="visible")
+    pop.locator('[data-act="close"]').click()
+    page.wait_for_selector("#toast.toast--err:not([hidden])")
+    assert "Close node 999" in page.inner_text("#toast")
+    assert all("status of 4" in e for e in console.errors), console.errors
+    ctx.close()
+    ctx2.close()
+
+
+def test_page_shows_a_pending_closure_until_it_is_active(server: str, browser: Any) -> None:
+    """By keyboard alone (the Closures panel's field, then the form): a node that A's
+    released route still has to pass is closed pending, drawn so and listed as waiting for
+    A; once A reports that it has passed, the closure is active (`closure.active`)."""
+    base = f"{server}/v1/maps/hall-pending"
+    httpx.post(f"{server}/v1/maps", json={"id": "hall-pending", "grid": {"rows": 8, "cols": 8},
+                                          "execution": "confirmed"}).raise_for_status()
+    httpx.post(f"{base}/routes", json={"agv_id": "A", "start": 1, "goal": 8, "start_time": 0}
+               ).raise_for_status()
+    ctx, page, console = open_page(browser, f"{server}/#map=hall-pending")
+    wait_ready(page)
+    page.focus("#closure-target")
+    page.keyboard.type("2")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("#closure-pop:not([hidden])")
+    assert "Close node 2" in page.inner_text("#closure-pop")
+    page.keyboard.type("inspection")  # the focus is in the form's first field
+    page.keyboard.press("Tab")
+    page.keyboard.type("0")
+    page.keyboard.press("Enter")
+    page.wait_for_selector('#layer-closures g.closure-node.pending[data-node="2"]',
+                           state="attached")
+    row = page.locator("#closures .closure-row")
+    assert "pending" in row.inner_text() and "waits for A at node 2" in row.inner_text()
+    assert "pending" in page.inner_text("#toast")
+    assert page.evaluate("document.activeElement.id") == "closure-target"  # focus back
+    page.screenshot(path=str(ARTIFACTS / "web-closure-pending.png"))
+
+    httpx.post(f"{base}/agvs/A/progress", json={"node": 3, "time": 2.5}).raise_for_status()
+    page.wait_for_selector('#events li[data-type="closure.active"]', state="attached")
+    page.wait_for_selector('#layer-closures g.closure-node[data-node="2"]:not(.pending)',
+                           state="attached")
+    assert "active" in row.inner_text() and "waits for" not in row.inner_text()
+    assert console.errors == [], console.errors
+    ctx.close()
