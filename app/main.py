@@ -30,6 +30,7 @@ from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
 from app.api.openapi import TAGS, install_openapi
 from app.api.routes import (
     agvs,
+    batches,
     clock,
     events,
     health,
@@ -150,7 +151,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _install_offline_docs(app)
     app.state.agv = state
     install_error_handlers(app)
-    for module in (maps, routes, reservations, agvs, clock, events, health, metrics, web):
+    for module in (maps, routes, batches, reservations, agvs, clock, events, health, metrics, web):
         app.include_router(module.router)
     if STATIC_DIR.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")

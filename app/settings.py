@@ -43,6 +43,10 @@ class Settings(BaseSettings):
     planning_max_seconds: float = Field(
         5.0, gt=0, description="Seconds one search may run (503 /planning-budget-exceeded)."
     )
+    batch_max_seconds: float = Field(
+        30.0, gt=0, description="Seconds one route batch may plan, every order it tries "
+        "together (503 /planning-budget-exceeded, with how far it got)."
+    )
     planning_engine: Literal["native", "python"] | None = Field(
         None, description="Which SIPP plans: `native` (the compiled engine, the default when "
         "built) or `python` (app/core/sipp.py, the reference)."

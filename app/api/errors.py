@@ -16,6 +16,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app.core import errors as core
+from app.core.batch import BatchFailed, BatchOutOfTime, BatchRequestFailed
 from app.storage import StoreFailed
 
 __all__ = [
@@ -72,7 +73,9 @@ _TYPES = [
                 "held by someone else, a window that goes with its route)."),
     ProblemType("no-route", 409, "No conflict-free route",
                 "No conflict-free route exists against the windows already held (or the "
-                "goal can never be reached); nothing was committed."),
+                "goal can never be reached); nothing was committed. A route batch's "
+                "refusal names the AGVs it could not fit (`agv_ids`) and how many orders it tried "
+                "(`orders_tried`)."),
     ProblemType("route-rejected", 409, "Route failed validation",
                 "The planned route (the `paper` algorithm) would conflict with a held "
                 "window; it was not committed."),
@@ -89,7 +92,10 @@ _TYPES = [
     ProblemType("planning-budget-exceeded", 503, "Planning budget exceeded",
                 "The search expanded more states, or ran longer, than its budget "
                 "(AGV_PLANNING_MAX_EXPANSIONS, AGV_PLANNING_MAX_SECONDS); nothing was "
-                "committed. `expanded` and `elapsed_ms` say how far it got."),
+                "committed. `expanded` and `elapsed_ms` say how far it got; a route batch "
+                "out of its own budget (AGV_BATCH_MAX_SECONDS) also says how many AGVs "
+                "fitted in its best order (`planned`) and how many orders it tried "
+                "(`orders_tried`)."),
     ProblemType("not-ready", 503, "Not ready", "The service is starting or shutting down."),
     ProblemType("idempotency-key-reused", 422, "Idempotency-Key used with another body",
                 "A POST carried an Idempotency-Key that an earlier request with a different "
@@ -173,6 +179,11 @@ REMEDIES: dict[str, str] = {
 
 
 def core_problem(exc: core.CoreError) -> ApiProblem:
+    if isinstance(exc, BatchRequestFailed):  # one request of a batch: its own problem
+        problem = core_problem(exc.cause)
+        problem.detail = f"requests[{exc.index}] (AGV {exc.agv_id!r}): {problem.detail}"
+        problem.extra["index"] = exc.index
+        return problem
     slug = next((s for cls, s in _CORE if isinstance(exc, cls)), "invalid-request")
     detail = exc.detail
     if exc.remedy is not None:
@@ -182,6 +193,10 @@ def core_problem(exc: core.CoreError) -> ApiProblem:
     if isinstance(exc, core.PlanningBudgetExceeded):
         extra = {"expanded": exc.expanded, "elapsed_ms": round(exc.elapsed_ms, 3)}
         headers["Retry-After"] = "1"
+    if isinstance(exc, BatchFailed):
+        extra = {"agv_ids": exc.agv_ids, "orders_tried": exc.orders_tried}
+    elif isinstance(exc, BatchOutOfTime):
+        extra.update(planned=exc.planned, orders_tried=exc.orders_tried)
     return ApiProblem(slug, detail, headers=headers, **extra)
 
 

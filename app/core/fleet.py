@@ -11,11 +11,19 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from app.core import engine
+from app.core import batch, engine
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
 from app.core.environment import PlanRequest
-from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound, format_span
+from app.core.errors import (
+    AgvBound,
+    Conflict,
+    CoreError,
+    InvalidRequest,
+    LimitReached,
+    NotFound,
+    format_span,
+)
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
@@ -167,6 +175,71 @@ class Fleet:
                 if self._version == version:
                     return self._finish(planned, dry_run)
         raise AssertionError("unreachable: the last attempt plans under the lock")
+
+    def plan_batch(self, items: list[batch.BatchItem], dry_run: bool = False,
+                   max_seconds: float = 30.0) -> tuple[list[Route], batch.BatchPlan]:
+        """Plan every item conflict-free with the others and with what is held, in an
+        order of the batch's choosing (batch.py), and unless `dry_run` commit them all as
+        one change; nothing is committed on error. The routes come in the items' order."""
+        batch.check_items(items)
+        deadline = time.perf_counter() + max_seconds
+        # As `plan`: search on a copy outside the lock, commit if nothing changed meanwhile.
+        tries = OPTIMISTIC_TRIES if engine.selected() == "native" else 0
+        for attempt in range(tries + 1):
+            with self._lock:
+                version = self._version
+                asks = self._batch_asks(items)
+                windows, next_id = self.table.export()
+                scratch = ReservationTable.restored(self.table.clearance, windows, next_id)
+                dispatch = batch.new_dispatcher(self.dispatch, scratch)
+                if attempt == tries:
+                    found = batch.plan_batch(asks, scratch, dispatch, self.cache,
+                                             self.budget, deadline)
+                    return self._finish_batch(items, found, dry_run)
+            try:
+                found = batch.plan_batch(asks, scratch, dispatch, self.cache, self.budget,
+                                         deadline)
+            except Exception:
+                with self._lock:
+                    if self._version == version:
+                        raise  # nothing changed: the refusal stands
+                continue
+            with self._lock:
+                if self._version == version:
+                    return self._finish_batch(items, found, dry_run)
+        raise AssertionError("unreachable: the last attempt plans under the lock")
+
+    def _batch_asks(self, items: list[batch.BatchItem]) -> list[batch.Ask]:
+        """Each item checked as `plan` checks one (under the lock), naming it if refused."""
+        asks: list[batch.Ask] = []
+        for i, item in enumerate(items):
+            try:
+                s, g = self.map.index(item.start), self.map.index(item.goal)
+                t0 = self.clock() if item.start_time is None else float(item.start_time)
+                request = self._plan_request(item.agv_id, s, g, t0, item.start_heading,
+                                             item.algorithm, item.heuristic)
+            except CoreError as exc:
+                raise batch.BatchRequestFailed(i, item.agv_id, exc) from exc
+            standing = self._standing_window(item.agv_id)
+            asks.append(batch.Ask(request, None if standing is None else standing.id))
+        new = sum(1 for item in items if self._is_new(item.agv_id))
+        if len(self.routes) + len(self.idle) + new > self.max_agvs:
+            raise LimitReached(f"the batch brings {new} new AGVs to a map that has "
+                               f"{len(self.routes) + len(self.idle)} of at most "
+                               f"{self.max_agvs}")
+        return asks
+
+    def _finish_batch(self, items: list[batch.BatchItem], found: batch.BatchPlan,
+                      dry_run: bool) -> tuple[list[Route], batch.BatchPlan]:
+        """Commit a planned batch in its planning order (unless a dry run): one change."""
+        if not dry_run:
+            records = [{"agv": p.route.agv_id, "route": route_record(p.route)}
+                       for p in found.planned]
+            for planned in found.planned:
+                self._commit(planned)
+            self._record("batch.commit", routes=records)
+        by_agv = {p.route.agv_id: p.route.snapshot() for p in found.planned}
+        return [by_agv[item.agv_id] for item in items], found
 
     def _plan_request(self, agv_id: str, s: int, g: int, t0: float,
                       start_heading: str | float | _Unset | None, algorithm: str,

@@ -41,6 +41,11 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
         route = route_from_record(a["agv"], a["route"])
         with fleet._lock:
             fleet._commit(PlannedRoute(route, *fleet.execution.windows(fleet.map, route)))
+    elif op == "batch.commit":  # one change: every route of the batch, in planning order
+        with fleet._lock:
+            for item in a["routes"]:
+                route = route_from_record(item["agv"], item["route"])
+                fleet._commit(PlannedRoute(route, *fleet.execution.windows(fleet.map, route)))
     elif op == "route.replan":
         with fleet._lock:
             old = fleet._route_of(a["agv"])

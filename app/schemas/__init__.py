@@ -13,6 +13,7 @@ from app.schemas.agvs import (
     ProgressCreate,
     ProgressPublic,
 )
+from app.schemas.batches import BatchStatsPublic, RouteBatchCreate, RouteBatchPublic
 from app.schemas.events import AgvRemovedData, ResetData
 from app.schemas.health import HealthPublic, ProblemTypePublic, ReadyPublic
 from app.schemas.maps import (
@@ -53,6 +54,7 @@ __all__ = [
     "AgvRemovedData",
     "ArcCreate",
     "ArcPublic",
+    "BatchStatsPublic",
     "BlockedPublic",
     "ClockCreate",
     "ClockPublic",
@@ -80,6 +82,8 @@ __all__ = [
     "ReservationList",
     "ReservationPublic",
     "ResetData",
+    "RouteBatchCreate",
+    "RouteBatchPublic",
     "RouteCreate",
     "RouteList",
     "RoutePublic",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from datetime import UTC, datetime
-from typing import Annotated
+from typing import Annotated, Any
 from urllib.parse import quote
 
 from fastapi import APIRouter, Query, Response, status
@@ -30,6 +30,16 @@ from app.schemas import (
 )
 
 router = APIRouter(prefix="/v1/maps/{map_id}/routes", tags=["routes"])
+
+
+def plan_arguments(fleet: Fleet, body: RouteCreate) -> dict[str, Any]:
+    """What `Fleet.plan` is asked for a request (a route batch builds each of its requests
+    here too, so a field of RouteCreate reaches both)."""
+    heading = body.start_heading if "start_heading" in body.model_fields_set else UNSET
+    return {"agv_id": body.agv_id, "start": resolve_node(fleet, body.start),
+            "goal": resolve_node(fleet, body.goal), "start_time": body.start_time,
+            "start_heading": heading, "algorithm": body.algorithm,
+            "heuristic": body.heuristic}
 
 
 @router.post(
@@ -62,11 +72,8 @@ router = APIRouter(prefix="/v1/maps/{map_id}/routes", tags=["routes"])
 )
 def plan_route(body: RouteCreate, fleet: FleetDep, state: StateDep,
                response: Response) -> RoutePublic:
-    start = resolve_node(fleet, body.start)
-    goal = resolve_node(fleet, body.goal)
-    heading = body.start_heading if "start_heading" in body.model_fields_set else UNSET
-    route = fleet.plan(body.agv_id, start, goal, body.start_time, heading, body.algorithm,
-                       body.heuristic, body.dry_run, replan=body.replan)
+    route = fleet.plan(**plan_arguments(fleet, body), dry_run=body.dry_run,
+                       replan=body.replan)
     state.metrics.planned(route.stats)
     if body.dry_run:
         response.status_code = status.HTTP_200_OK
