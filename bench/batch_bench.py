@@ -17,13 +17,14 @@ at its goal for good. For every scenario and size, on a fresh map each:
   has none by construction).
 
 The table gives the batch's success rate, the agents routed one by one, the sums of
-arrival times (and batch / one-by-one where both routed every agent) and the time per
+arrival times (batch / one-by-one over the agents both routed) and the time per
 batch (median, with the one-by-one total beside it).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
 from pathlib import Path
@@ -87,11 +88,10 @@ def one_by_one(wmap: WarehouseMap, items: list[BatchItem]) -> dict[str, Any]:
     routes: list[Route] = []
     began = time.perf_counter()
     for it in items:
-        try:
+        with contextlib.suppress(PLAN_ERRORS):
             routes.append(fleet.plan(it.agv_id, it.start, it.goal, 0.0, None, "sipp", "exact"))
-        except PLAN_ERRORS:
-            pass
     return {"routed": len(routes), "sum": sum(r.arrival_time for r in routes),
+            "arrivals": {r.agv_id: r.arrival_time for r in routes},
             "seconds": time.perf_counter() - began, "start_conflicts": start_conflicts(routes)}
 
 
@@ -102,7 +102,8 @@ def batch(wmap: WarehouseMap, items: list[BatchItem], seconds: float) -> dict[st
     try:
         routes, found = fleet.plan_batch(items, max_seconds=seconds)
         out.update(ok=True, sum=found.sum_of_arrivals, orders=found.orders_tried,
-                   searches=found.searches, outcome="ok")
+                   searches=found.searches, outcome="ok",
+                   arrivals={r.agv_id: r.arrival_time for r in routes})
         assert len(routes) == len(items)
     except BatchFailed as exc:
         out.update(orders=exc.orders_tried, outcome=f"409 ({len(exc.agv_ids)} not fitted)")
@@ -111,6 +112,16 @@ def batch(wmap: WarehouseMap, items: list[BatchItem], seconds: float) -> dict[st
                    outcome=f"503 ({getattr(exc, 'planned', '?')} fitted)")
     out["seconds"] = time.perf_counter() - began
     return out
+
+
+def common_ratio(together: dict[str, Any], single: dict[str, Any]) -> float:
+    """Batch / one-by-one sum of arrival times over the agents both routed (NaN if the
+    batch was refused)."""
+    if not together["ok"]:
+        return float("nan")
+    common = single["arrivals"].keys()
+    return (sum(together["arrivals"][a] for a in common)
+            / sum(single["arrivals"][a] for a in common))
 
 
 def main() -> None:
@@ -135,8 +146,7 @@ def main() -> None:
             single = one_by_one(wmap, items)
             together = batch(wmap, items, args.seconds)
             runs.append({"agents": n, "scen": s, "one_by_one": single, "batch": together})
-            ratio = (together["sum"] / single["sum"]
-                     if together["ok"] and single["routed"] == n else float("nan"))
+            ratio = common_ratio(together, single)
             print(f"n={n:3d} even-{s}: batch {together['outcome']:>18} "
                   f"orders {together['orders']}, {together['seconds']:6.2f} s, sum "
                   f"{fmt(together['sum'] or float('nan'), 1)} | one by one "
@@ -146,8 +156,7 @@ def main() -> None:
     table = []
     for n in counts:
         rs = [r for r in runs if r["agents"] == n]
-        both = [r for r in rs if r["batch"]["ok"] and r["one_by_one"]["routed"] == n]
-        ratios = [r["batch"]["sum"] / r["one_by_one"]["sum"] for r in both]
+        ratios = [common_ratio(r["batch"], r["one_by_one"]) for r in rs if r["batch"]["ok"]]
         table.append({
             "agents": n, "scens": len(rs),
             "batch_ok": sum(r["batch"]["ok"] for r in rs),
@@ -164,7 +173,7 @@ def main() -> None:
         })
     print()
     print("| agents | batch ok | one by one: all routed | routed | start conflicts (p50) "
-          "| sum batch / one by one (p50) | orders tried (p50) | s per batch (p50) "
+          "| sum of arrivals batch / one by one (p50, agents both routed) | orders tried (p50) | s per batch (p50) "
           "| s one by one (p50) | batch / one by one time |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for t in table:

@@ -5,6 +5,7 @@ tests on random maps check batches with the independent checker."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import Any
 
@@ -12,7 +13,7 @@ import pytest
 from hypothesis import assume, event, given, note, settings
 from hypothesis import strategies as st
 
-from app.core import UNSET, Fleet, HeuristicCache, grid_map
+from app.core import UNSET, CoreError, Fleet, HeuristicCache, grid_map
 from app.core import batch as batch_module
 from app.core.batch import (
     BatchFailed,
@@ -249,10 +250,8 @@ def test_random_batches_are_conflict_free_or_change_nothing(
     taken = {n for pair in pairs for n in pair}
     extra = [n for n in spec.free if n not in taken]
     if held and len(extra) >= 2:  # a route already held, which the batch plans around
-        try:
+        with contextlib.suppress(CoreError):
             fl.plan("H", extra[0], extra[1], 0.0)
-        except Exception:
-            pass
     items = [item(f"a{k}", s, g) for k, (s, g) in enumerate(pairs)]
     assume(items)
     before = snapshot(fl)

@@ -120,3 +120,31 @@ def test_replaying_order_updates_and_a_replan_rebuilds_the_state() -> None:
     assert ops == ["route.commit", "order.sent", "report", "order.sent", "route.replan",
                    "delay"]
     assert_same(fl, replayed(fl, journal.ops))
+
+
+@pytest.mark.parametrize("mode", ["timetable", "confirmed"])
+def test_a_batch_is_one_operation_and_replays_as_answered(mode: str) -> None:
+    from app.core import UNSET, grid_map
+    from app.core.batch import BatchFailed, BatchItem
+    from app.core.execution import ExecutionModel
+    from tests.support.core_helpers import PAPER_PROFILE
+
+    journal = ListJournal()
+    fl = Fleet("b", grid_map(4, 4), PAPER_PROFILE, HeuristicCache(),
+               execution=ExecutionModel.build(mode, PAPER_PROFILE), journal=journal)
+    fl.set_idle("X", 6)
+    fl.plan("H", 16, 13, 0.0)
+    items = [BatchItem("A", 1, 4, 0.0, UNSET), BatchItem("B", 5, 8, 0.0, UNSET),
+             BatchItem("X", 6, 11, 1.0, UNSET)]
+    fl.plan_batch(items, dry_run=True)
+    with pytest.raises(BatchFailed):  # 13 is H's goal for good
+        fl.plan_batch([BatchItem("C", 9, 13, 0.0, UNSET)])
+    at = len(journal.ops)
+    _, plan = fl.plan_batch(items)
+    fl.report("A", 2, time=1.5)
+    ops = [op for _, op, _ in journal.ops]
+    assert ops == ["idle", "route.commit", "batch.commit", "report"]
+    # The routes as answered, in the order they were planned (and are replayed).
+    assert [r["agv"] for r in journal.ops[at][2]["routes"]] == [
+        p.route.agv_id for p in plan.planned]
+    assert_same(fl, replayed(fl, journal.ops))
