@@ -173,8 +173,9 @@ def main() -> None:
         })
     print()
     print("| agents | batch ok | one by one: all routed | routed | start conflicts (p50) "
-          "| sum of arrivals batch / one by one (p50, agents both routed) | orders tried (p50) | s per batch (p50) "
-          "| s one by one (p50) | batch / one by one time |")
+          "| sum of arrivals batch / one by one (p50, agents both routed) "
+          "| orders tried (p50) | s per batch (p50) | s one by one (p50) "
+          "| batch / one by one time |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for t in table:
         ratio = (f"{t['sum_ratio_median']:.3f} (n={t['sum_ratio_n']})"
