@@ -8,10 +8,14 @@ holds its start with no end (its idle or parked window if it has one, else a scr
 window from its start time), so the ones planned before it plan around it; once it is
 planned, its route's start window (which ends when it leaves) replaces that window.
 
-The first order: agents whose goal lies on the empty-table routes of many others go last
-(a parked AGV walls its goal off for good), agents whose start lies on the routes of
-many others go first (until planned they wall their start off), then the longest
-empty-table travel first (the classic prioritised-planning order).
+The first order: the shortest empty-table travel first. The aim is the smallest sum of
+arrival times, and an agent planned early delays every later one it meets: a short trip
+leaves its start soon and parks soon (little to plan around), a long one claims windows
+across the map for long (on warehouse-10-20-10-2-1 with 100 and 200 agents, shortest
+first gave sums 10-15 % below longest first and below any order by how many others'
+routes cross an agent's start or goal; docs/benchmarks.md). Ties go to the agent whose
+start lies on more of the others' routes (until planned it walls its start off), then to
+the one whose goal lies on fewer (parked, it walls its goal off for good).
 
 When an agent fails, the order changes as priority-based search (PBS, Ma et al., AAAI
 2019) does it, depth first over total orders: the agent's route planned on the table
@@ -189,11 +193,10 @@ def _first_order(asks: Sequence[Ask], free: dict[str, PlannedRoute]) -> list[str
     def crossing(node: int, agent: str) -> int:
         return sum(1 for b, nodes in nodes_of.items() if b != agent and node in nodes)
 
-    def key(ask: Ask) -> tuple[int, float]:
+    def key(ask: Ask) -> tuple[float, int, int]:
         r = ask.request
-        route = free[r.agv_id].route
-        score = crossing(r.goal, r.agv_id) - crossing(r.start, r.agv_id)
-        return score, -(route.arrival_time - r.start_time)
+        travel = free[r.agv_id].route.arrival_time - r.start_time
+        return travel, -crossing(r.start, r.agv_id), crossing(r.goal, r.agv_id)
 
     return [ask.request.agv_id for ask in sorted(asks, key=key)]
 

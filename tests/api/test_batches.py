@@ -12,7 +12,7 @@ from tests.support.apps import make_app
 
 MAP = "/v1/maps/paper-8x8"
 BATCHES = f"{MAP}/route-batches"
-#: A parks at 3, on B's way from 1 to 8: B goes first (A waits below, at 11).
+#: A parks at 3, on B's straight way from 1 to 8.
 WAVE = [{"agv_id": "A", "start": 11, "goal": 3, "start_time": 0.0},
         {"agv_id": "B", "start": 1, "goal": 8, "start_time": 0.0, "start_heading": "E"}]
 
@@ -31,13 +31,14 @@ def test_a_batch_is_planned_and_committed(client: TestClient) -> None:
     body = r.json()
     assert [i["agv_id"] for i in body["items"]] == ["A", "B"]
     stats = body["stats"]
-    assert stats["planned"] == 2 and stats["order"] == ["B", "A"]
-    assert stats["orders_tried"] == 1 and stats["searches"] >= 4
+    # A, the shorter trip, first; B drives round it where it parks, at 3.
+    assert stats["planned"] == 2 and stats["order"] == ["A", "B"]
+    assert stats["orders_tried"] == 1 and stats["searches"] == 4
     arrivals = [i["arrival_time"] for i in body["items"]]
     assert stats["sum_of_arrivals"] == sum(arrivals)
     assert stats["latest_arrival"] == max(arrivals)
     b = body["items"][1]
-    assert [s["node"] for s in b["steps"]] == [1, 2, 3, 4, 5, 6, 7, 8]  # straight through
+    assert 3 not in [s["node"] for s in b["steps"]]
     for item in body["items"]:
         assert client.get(f"{MAP}/routes/{item['agv_id']}").json() == item
 

@@ -59,19 +59,28 @@ def test_one_by_one_in_file_order_fails() -> None:
         fl.plan("B", 1, 5, 0.0)
 
 
-def test_the_batch_plans_in_an_order_of_its_own() -> None:
+def test_the_batch_finds_an_order_where_file_order_fails() -> None:
     fl = siding()
-    # A's goal lies on B's path: A goes later, once B has passed.
     routes, plan = fl.plan_batch(WAVE)
     assert [r.agv_id for r in routes] == ["A", "B"]  # the items' order
+    # A, the shorter trip, goes first and parks at 3, on B's way: B fails; A's windows
+    # block B's empty-table route, so B is raised above A, and both fit.
     assert [p.route.agv_id for p in plan.planned] == ["B", "A"]  # the planning order
-    assert plan.orders_tried == 1
+    assert plan.orders_tried == 2
+    assert plan.searches == 2 + 2 + 2  # empty-table routes; A, B fails; B, A
     assert nodes(fl, "A") == [8, 3] and nodes(fl, "B") == [1, 2, 3, 4, 5]
     a, b = fl.route("A"), fl.route("B")
     left = b.steps[2].dtime
     assert left is not None and a.steps[-1].atime > left  # A enters 3 once B left it
     assert plan.sum_of_arrivals == pytest.approx(a.arrival_time + b.arrival_time)
     assert independent_check(fl, [a, b]) == []
+
+
+def test_the_first_order_is_the_shortest_travel_first() -> None:
+    fl = Fleet("g", grid_map(4, 8), PAPER_PROFILE, HeuristicCache())
+    _, plan = fl.plan_batch([item("far", 1, 32), item("near", 9, 11), item("mid", 17, 22)])
+    assert [p.route.agv_id for p in plan.planned] == ["near", "mid", "far"]
+    assert plan.orders_tried == 1
 
 
 def test_an_unplanned_agv_holds_its_start() -> None:
@@ -83,18 +92,6 @@ def test_an_unplanned_agv_holds_its_start() -> None:
     a, b = fl.route("A"), fl.route("B")
     b_left = b.steps[0].dtime
     assert b_left is not None and a.steps[1].atime > b_left
-    assert independent_check(fl, routes) == []
-
-
-def test_a_failed_agent_is_raised_above_its_blocker(monkeypatch: pytest.MonkeyPatch) -> None:
-    fl = siding()
-    monkeypatch.setattr(batch_module, "_first_order",
-                        lambda asks, free: [a.request.agv_id for a in asks])
-    routes, plan = fl.plan_batch(WAVE)
-    # A first parks at 3 and B fails; A blocks B's path: B is raised above A.
-    assert [p.route.agv_id for p in plan.planned] == ["B", "A"]
-    assert plan.orders_tried == 2
-    assert plan.searches == 2 + 2 + 2  # empty-table routes; A, B fails; B, A
     assert independent_check(fl, routes) == []
 
 
@@ -150,7 +147,7 @@ def test_dry_run_commits_nothing() -> None:
     fl = line(5)
     before = snapshot(fl)
     routes, plan = fl.plan_batch([item("A", 1, 3), item("B", 2, 5)], dry_run=True)
-    assert len(routes) == 2 and plan.orders_tried == 1
+    assert len(routes) == 2 and plan.orders_tried == 2
     assert snapshot(fl) == before and fl._version == 0
 
 
