@@ -49,7 +49,6 @@ from app.core import UNSET, PlanningBudgetExceeded, Route, WarehouseMap
 from app.core.batch import BatchFailed, BatchItem
 
 MAP = "warehouse-10-20-10-2-1"
-EPS = 1e-6
 
 
 def scen_agents(path: Path, count: int) -> list[tuple[int, int, int, int]]:
@@ -68,21 +67,6 @@ def items_of(wmap: WarehouseMap, agents: list[tuple[int, int, int, int]]) -> lis
             for k, (sx, sy, gx, gy) in enumerate(agents)]
 
 
-def start_conflicts(routes: list[Route]) -> int:
-    """Agents whose start an earlier agent's route passes before they leave it (file
-    order: the later agent stands there from t = 0 until its own departure)."""
-    leaves = {r.agv_id: r.steps[0].dtime for r in routes}
-    count = 0
-    for j, later in enumerate(routes):
-        start = later.steps[0].node
-        left = leaves[later.agv_id]
-        until = float("inf") if left is None else left
-        if any(s.node == start and s.atime < until - EPS
-               for earlier in routes[:j] for s in earlier.steps):
-            count += 1
-    return count
-
-
 def one_by_one(wmap: WarehouseMap, items: list[BatchItem]) -> dict[str, Any]:
     fleet = new_fleet("one-by-one", wmap, PROFILE_S6)
     routes: list[Route] = []
@@ -92,7 +76,7 @@ def one_by_one(wmap: WarehouseMap, items: list[BatchItem]) -> dict[str, Any]:
             routes.append(fleet.plan(it.agv_id, it.start, it.goal, 0.0, None, "sipp", "exact"))
     return {"routed": len(routes), "sum": sum(r.arrival_time for r in routes),
             "arrivals": {r.agv_id: r.arrival_time for r in routes},
-            "seconds": time.perf_counter() - began, "start_conflicts": start_conflicts(routes)}
+            "seconds": time.perf_counter() - began}
 
 
 def batch(wmap: WarehouseMap, items: list[BatchItem], seconds: float) -> dict[str, Any]:
@@ -151,7 +135,7 @@ def main() -> None:
                   f"orders {together['orders']}, {together['seconds']:6.2f} s, sum "
                   f"{fmt(together['sum'] or float('nan'), 1)} | one by one "
                   f"{single['routed']}/{n} routed, {single['seconds']:5.2f} s, sum "
-                  f"{single['sum']:.1f}, start conflicts {single['start_conflicts']} | "
+                  f"{single['sum']:.1f} | "
                   f"ratio {fmt(ratio, 3)}", flush=True)
     table = []
     for n in counts:
@@ -163,8 +147,6 @@ def main() -> None:
             "single_all_routed": sum(r["one_by_one"]["routed"] == n for r in rs),
             "single_routed_pct": 100 * statistics.mean(r["one_by_one"]["routed"] / n
                                                        for r in rs),
-            "single_start_conflicts": statistics.median(r["one_by_one"]["start_conflicts"]
-                                                        for r in rs),
             "sum_ratio_median": statistics.median(ratios) if ratios else None,
             "sum_ratio_n": len(ratios),
             "batch_s_median": statistics.median(r["batch"]["seconds"] for r in rs),
@@ -172,17 +154,16 @@ def main() -> None:
             "orders_median": statistics.median(r["batch"]["orders"] or 0 for r in rs),
         })
     print()
-    print("| agents | batch ok | one by one: all routed | routed | start conflicts (p50) "
+    print("| agents | batch ok | one by one: all routed | routed "
           "| sum of arrivals batch / one by one (p50, agents both routed) "
           "| orders tried (p50) | s per batch (p50) | s one by one (p50) "
           "| batch / one by one time |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for t in table:
         ratio = (f"{t['sum_ratio_median']:.3f} (n={t['sum_ratio_n']})"
                  if t["sum_ratio_median"] is not None else "–")
         print(f"| {t['agents']} | {t['batch_ok']}/{t['scens']} | {t['single_all_routed']}/"
-              f"{t['scens']} | {t['single_routed_pct']:.1f} % | "
-              f"{t['single_start_conflicts']:g} | {ratio} | {t['orders_median']:g} | "
+              f"{t['scens']} | {t['single_routed_pct']:.1f} % | {ratio} | {t['orders_median']:g} | "
               f"{t['batch_s_median']:.2f} | {t['single_s_median']:.2f} | "
               f"{t['batch_s_median'] / t['single_s_median']:.1f}× |")
     write_json(args.json, {"map": MAP, "profile": profile_text(PROFILE_S6),

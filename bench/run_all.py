@@ -1,4 +1,4 @@
-"""Run every benchmark (issues 2, 5, 10, 12 and 14), rewrite docs/benchmarks.md's tables
+"""Run every benchmark (issues 2, 5, 10, 12, 13 and 14), rewrite docs/benchmarks.md's tables
 and plots.
 
     make bench                      # = .venv/bin/python bench/run_all.py
@@ -43,6 +43,7 @@ QUICK: dict[str, list[str]] = {
     "core": ["core_bench.py", "--agvs", "100", "--queries", "150"],
     "peers": ["peers_bench.py", "--counts", "50,100", "--horizon", "300"],
     "algorithms": ["algorithms_bench.py", "--counts", "25,50,100"],
+    "batch": ["batch_bench.py", "--counts", "50,100,200"],
     "profile": ["profile_core.py", "--queries", "30"],
     "durability": ["durability_bench.py", "--rounds", "7", "--commits", "200"],
     "parallel": ["parallel_bench.py", "--rounds", "5", "--seconds", "3"],
@@ -63,8 +64,8 @@ FULL: dict[str, list[str]] = {
 ALONE = frozenset({"durability", "parallel"})
 # The longest first: it takes one worker for most of the run, the rest share the other.
 ORDER = ("lifelong-confirmed-5000", "lifelong-timetable-5000", "scale", "heuristics", "core",
-         "peers", "algorithms", "profile", "durability", "parallel", "lifelong-confirmed-1000",
-         "lifelong-timetable-1000")
+         "peers", "algorithms", "batch", "profile", "durability", "parallel",
+         "lifelong-confirmed-1000", "lifelong-timetable-1000")
 
 
 def run_one(name: str, args: list[str], out_dir: Path) -> dict[str, Any]:
@@ -229,6 +230,25 @@ def sec_peers(r: dict[str, Any]) -> str:
                "ms (common)", "ms (all)", "ratio / w9"], rows),
         "\nCross-check, w9 planning each agent against *our* routes of the agents before it "
         "(its optimal length must equal our arrival time): " + "; ".join(checks) + ".",
+    ])
+
+
+def sec_batch(r: dict[str, Any]) -> str:
+    d = r["data"]
+    rows = [[t["agents"], f"{t['batch_ok']}/{t['scens']}",
+             f"{t['single_all_routed']}/{t['scens']}", f(t["single_routed_pct"], 1),
+             f(t["sum_ratio_median"], 3), f(float(t["orders_median"]), 0),
+             f(t["batch_s_median"]), f(t["single_s_median"])] for t in d["table"]]
+    return "\n".join([
+        "### Issue 13, route batches against one-by-one requests\n",
+        f"`{r['command']}` ({r['seconds']:.0f} s). {d['map']}, the first 50 / 100 / 200 "
+        "agents of each of its scen files even-1 … 5, all at t = 0, profile "
+        f"{d['profile']}, exact heuristic, batch budget {d['batch_seconds']:g} s. *Batch*: "
+        "`Fleet.plan_batch` (all or nothing); *one by one*: `Fleet.plan` per agent in file "
+        "order (a refused one counts as failed). *Sum ratio*: batch / one-by-one sum of "
+        "arrival times over the agents both routed (p50 over the files); times p50.\n",
+        table(["agents", "batch ok", "one by one: all routed", "one by one: routed %",
+               "sum ratio", "orders tried", "s per batch", "s one by one"], rows),
     ])
 
 
@@ -453,7 +473,8 @@ def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]]
         parts.append(f"![{img}]({img})")
     parts.append("")
     renderers = [("core", sec_core), ("heuristics", sec_heuristics),
-                 ("algorithms", sec_algorithms), ("peers", sec_peers)]
+                 ("algorithms", sec_algorithms), ("peers", sec_peers),
+                 ("batch", sec_batch)]
     for name, fn in renderers:
         r = results.get(name)
         if r and r["data"]:

@@ -83,7 +83,7 @@ class AuditJournal:
         if audit_log.isEnabledFor(logging.INFO):
             fields = {"op": op, "map": map_id, "key_id": CALLER.get()}
             fields.update({k: v for k, v in args.items()
-                           if k in ("agv", "holder", "node", "id", "time")})
+                           if k in ("agv", "agvs", "holder", "node", "id", "time")})
             audit_log.info("%s on %s", op, map_id, extra={"fields": fields})
 
     def attach(self, map_id: str, capture: Callable[[], FleetState]) -> None:

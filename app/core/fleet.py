@@ -237,7 +237,7 @@ class Fleet:
                        for p in found.planned]
             for planned in found.planned:
                 self._commit(planned)
-            self._record("batch.commit", routes=records)
+            self._record("batch.commit", agvs=[r["agv"] for r in records], routes=records)
         by_agv = {p.route.agv_id: p.route.snapshot() for p in found.planned}
         return [by_agv[item.agv_id] for item in items], found
 
