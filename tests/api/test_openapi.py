@@ -85,7 +85,8 @@ def test_every_operation_is_documented(doc: dict[str, Any]) -> None:
             assert response.get("description"), (where, code)
     assert len(ids) == len(set(ids))
     assert set(ids) == {
-        "create_map", "list_maps", "get_map", "delete_map", "plan_route", "list_routes",
+        "create_map", "list_maps", "get_map", "delete_map", "plan_route", "plan_route_batch",
+        "list_routes",
         "get_route", "get_route_order", "release_route", "list_reservations", "create_hold",
         "get_reservation",
         "delete_hold", "list_agvs", "get_agv", "set_agv_idle", "remove_agv",
