@@ -14,6 +14,8 @@
                 budget), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
                 (HeuristicCache; ExactTable, CoordinateTable); engine: which SIPP
                 runs, the compiled one (native/, native_arrays) or sipp.py
+    batches     batch.plan_batch (a wave of requests planned together on a scratch table,
+                the order changed priority-based-search style; Fleet.plan_batch commits)
     checking    validation.find_conflicts (a route's windows against the table, in words)
     routes      route.Route, route.Step, route.PlanStats
     execution   execution.ExecutionModel (the windows a route holds, timetable or

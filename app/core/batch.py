@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -52,11 +53,10 @@ from app.core.graph import NodeId
 from app.core.heuristics import HeuristicCache
 from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
-from app.core.route import Route
 from app.core.search_stats import PlanningBudget
 
 __all__ = ["Ask", "BatchFailed", "BatchItem", "BatchOutOfTime", "BatchPlan",
-           "BatchRequestFailed", "check_items", "plan_batch"]
+           "BatchRequestFailed", "check_items", "naming", "new_dispatcher", "plan_batch"]
 
 #: What makes one agent fail in one order (the order may change; another error ends all).
 _NOT_FITTED = (NoRoute, RouteRejected, PlanningBudgetExceeded)
@@ -126,6 +126,17 @@ class BatchOutOfTime(PlanningBudgetExceeded):
         super().__init__(detail, expanded, elapsed_ms)
         self.planned = planned
         self.orders_tried = orders_tried
+
+
+@contextmanager
+def naming(index: int, agv_id: str) -> Iterator[None]:
+    """A request's own refusal, raised as BatchRequestFailed naming the request."""
+    try:
+        yield
+    except BatchOutOfTime:
+        raise  # the batch's, not the request's
+    except CoreError as exc:
+        raise BatchRequestFailed(index, agv_id, exc) from exc
 
 
 def check_items(items: Sequence[BatchItem]) -> None:
@@ -287,11 +298,14 @@ def _free_routes(search: _Search, asks: Sequence[Ask], table: ReservationTable
     never be fitted, whatever the order: the batch is refused at once, naming them."""
     free: dict[str, PlannedRoute] = {}
     failed: list[str] = []
-    for ask in asks:
+    for index, ask in enumerate(asks):
         agent = ask.request.agv_id
         try:
-            free[agent] = search.plan(agent, table)
-        except NoRoute:
+            with naming(index, agent):  # e.g. its own search out of its budget
+                free[agent] = search.plan(agent, table)
+        except BatchRequestFailed as exc:
+            if not isinstance(exc.cause, NoRoute):
+                raise
             failed.append(agent)
     if failed:
         raise BatchFailed(
@@ -333,6 +347,8 @@ def plan_batch(asks: Sequence[Ask], table: ReservationTable, dispatch: Dispatche
             agent = order[p]
             try:
                 routes[agent] = search.plan(agent, scratch.table)
+            except BatchOutOfTime:
+                raise
             except _NOT_FITTED:
                 failed = p
                 break
@@ -363,7 +379,3 @@ def new_dispatcher(like: Dispatcher, table: ReservationTable) -> Dispatcher:
     """A dispatcher over the scratch table, with the fleet's map, mode and clock (its
     routes and events are the scratch's own: nothing reaches the fleet)."""
     return Dispatcher(like.map, like.model, table, {}, EventLog(1), like.clock)
-
-
-def routes_in(plan: BatchPlan) -> list[Route]:
-    return [p.route for p in plan.planned]

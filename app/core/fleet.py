@@ -15,15 +15,7 @@ from app.core import batch, engine
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
 from app.core.environment import PlanRequest
-from app.core.errors import (
-    AgvBound,
-    Conflict,
-    CoreError,
-    InvalidRequest,
-    LimitReached,
-    NotFound,
-    format_span,
-)
+from app.core.errors import AgvBound, Conflict, InvalidRequest, LimitReached, NotFound, format_span
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, retime_steps
 from app.core.graph import NodeId, WarehouseMap
@@ -213,13 +205,11 @@ class Fleet:
         """Each item checked as `plan` checks one (under the lock), naming it if refused."""
         asks: list[batch.Ask] = []
         for i, item in enumerate(items):
-            try:
+            with batch.naming(i, item.agv_id):
                 s, g = self.map.index(item.start), self.map.index(item.goal)
                 t0 = self.clock() if item.start_time is None else float(item.start_time)
                 request = self._plan_request(item.agv_id, s, g, t0, item.start_heading,
                                              item.algorithm, item.heuristic)
-            except CoreError as exc:
-                raise batch.BatchRequestFailed(i, item.agv_id, exc) from exc
             standing = self._standing_window(item.agv_id)
             asks.append(batch.Ask(request, None if standing is None else standing.id))
         new = sum(1 for item in items if self._is_new(item.agv_id))

@@ -13,7 +13,15 @@ import pytest
 from hypothesis import assume, event, given, note, settings
 from hypothesis import strategies as st
 
-from app.core import UNSET, CoreError, Fleet, HeuristicCache, grid_map
+from app.core import (
+    UNSET,
+    CoreError,
+    Fleet,
+    HeuristicCache,
+    PlanningBudget,
+    PlanningBudgetExceeded,
+    grid_map,
+)
 from app.core import batch as batch_module
 from app.core.batch import (
     BatchFailed,
@@ -185,6 +193,32 @@ def test_out_of_its_time_budget() -> None:
     with pytest.raises(BatchOutOfTime) as caught:
         fl.plan_batch([item("A", 1, 3), item("B", 2, 5)], max_seconds=1e-9)
     assert caught.value.planned == 0 and caught.value.orders_tried == 0
+    assert snapshot(fl) == before
+
+
+def test_a_search_out_of_its_own_budget_names_the_request() -> None:
+    fl = Fleet("g", grid_map(6, 6), PAPER_PROFILE, HeuristicCache(),
+               PlanningBudget(max_expansions=6))
+    with pytest.raises(BatchRequestFailed) as caught:
+        fl.plan_batch([item("A", 1, 2), item("B", 7, 36)])
+    assert caught.value.index == 1
+    assert isinstance(caught.value.cause, PlanningBudgetExceeded)
+
+
+def test_out_of_time_while_reordering(monkeypatch: pytest.MonkeyPatch) -> None:
+    fl = siding()
+    before = snapshot(fl)
+    real = batch_module._Search.plan
+
+    def slow(self: Any, agent: str, table: Any) -> Any:
+        if self.searches == 4:  # A fitted, B failed: the time is up before the next order
+            self.deadline = 0.0
+        return real(self, agent, table)
+
+    monkeypatch.setattr(batch_module._Search, "plan", slow)
+    with pytest.raises(BatchOutOfTime) as caught:
+        fl.plan_batch(WAVE)
+    assert caught.value.planned == 1 and caught.value.orders_tried == 2
     assert snapshot(fl) == before
 
 

@@ -13,23 +13,21 @@ from app.api.convert import route_public
 from app.api.deps import FleetDep, StateDep
 from app.api.openapi import problems
 from app.api.routes.routes import plan_arguments
-from app.core import CoreError, InvalidRequest
-from app.core.batch import BatchItem, BatchRequestFailed
+from app.core import InvalidRequest
+from app.core.batch import BatchItem, naming
 from app.schemas import BatchStatsPublic, RouteBatchCreate, RouteBatchPublic, RouteCreate
 
 router = APIRouter(prefix="/v1/maps/{map_id}/route-batches", tags=["routes"])
 
 
 def _item(fleet: FleetDep, index: int, body: RouteCreate) -> BatchItem:
-    try:
+    with naming(index, body.agv_id):
         if body.dry_run or body.replan:
             field = "dry_run" if body.dry_run else "replan"
             raise InvalidRequest(f"'{field}' is not taken per request in a batch: the "
                                  "batch's own `dry_run` decides, and a batch plans new "
                                  "routes (re-plan one with POST …/routes)")
         return BatchItem(**plan_arguments(fleet, body))
-    except CoreError as exc:
-        raise BatchRequestFailed(index, body.agv_id, exc) from exc
 
 
 @router.post(
