@@ -11,11 +11,11 @@ planned, its route's start window (which ends when it leaves) replaces that wind
 The first order: the shortest empty-table travel first. The aim is the smallest sum of
 arrival times, and an agent planned early delays every later one it meets: a short trip
 leaves its start soon and parks soon (little to plan around), a long one claims windows
-across the map for long (on warehouse-10-20-10-2-1 with 100 and 200 agents, shortest
-first gave sums 10-15 % below longest first and below any order by how many others'
-routes cross an agent's start or goal; docs/benchmarks.md). Ties go to the agent whose
-start lies on more of the others' routes (until planned it walls its start off), then to
-the one whose goal lies on fewer (parked, it walls its goal off for good).
+across the map for long (on warehouse-10-20-10-2-1 with 100 agents, shortest first gave
+sums of arrival times 11-18 % below longest first and 5-14 % below orders by how many
+others' routes cross an agent's start or goal; docs/benchmarks.md). Ties go to the agent
+whose start lies on more of the others' routes (until planned it walls its start off),
+then to the one whose goal lies on fewer (parked, it walls its goal off for good).
 
 When an agent fails, the order changes as priority-based search (PBS, Ma et al., AAAI
 2019) does it, depth first over total orders: the agent's route planned on the table
@@ -27,6 +27,11 @@ from its first position that differs from what is planned (the prefix is kept, u
 window by window otherwise). The search ends with the first order in which every agent
 fits, when no order is left (the agents it failed on could not be fitted), or when the
 batch's own time budget runs out.
+
+What no order can fit: agents whose starts and goals form a cycle in a corridor (A drives
+to B's start while B drives through A's): whichever is planned first must get past the
+other, who holds its start with no end until it is planned. Such a batch is refused
+(409); sent as two requests, or with one AGV moved first, it fits.
 """
 
 from __future__ import annotations
