@@ -28,10 +28,13 @@ window by window otherwise). The search ends with the first order in which every
 fits, when no order is left (the agents it failed on could not be fitted), or when the
 batch's own time budget runs out.
 
-What no order can fit: agents whose starts and goals form a cycle in a corridor (A drives
-to B's start while B drives through A's): whichever is planned first must get past the
-other, who holds its start with no end until it is planned. Such a batch is refused
-(409); sent as two requests, or with one AGV moved first, it fits.
+Holding an unplanned agent's start with no end cannot fit agents whose starts and goals
+form a cycle (A drives to B's start, B to A's): whichever is planned first finds its goal
+walled off. So when no order fits, the search runs once more with the starts of the
+AGVs new to the map no longer held for the unplanned: each still stands at its start until
+it leaves, as its own search sees to (it must leave before anyone planned earlier comes
+there, or it fails and is raised), as one-by-one requests would have it. A swap in a
+corridor without room to pass fits in neither round and is refused (409).
 """
 
 from __future__ import annotations
@@ -166,10 +169,13 @@ class _Scratch:
     dispatch: Dispatcher
     #: Each agent's window at its start while it is not planned (restored on undo).
     standing: dict[str, NodeWindow]
+    #: The agents whose start window is the scratch's own (they hold nothing yet).
+    held_here: set[str]
     placed: dict[str, list[str]] = field(default_factory=dict)  # agent -> its window ids
 
     def place(self, agent: str, planned: PlannedRoute) -> None:
-        self.table.remove(self.standing[agent].id)
+        if agent in self.standing:
+            self.table.remove(self.standing[agent].id)
         # Copies: the planned windows stay as the fleet will commit them.
         windows: list[NodeWindow | LaneWindow] = [replace(w) for w in planned.nodes]
         windows += [replace(w) for w in planned.lanes]
@@ -185,12 +191,25 @@ class _Scratch:
     def undo(self, agent: str) -> None:
         for window_id in self.placed.pop(agent):
             self.table.remove(window_id)
-        self.table.add(self.standing[agent])  # keeps its place in the order (`order`)
+        if agent in self.standing:
+            self.table.add(self.standing[agent])  # keeps its place in the order (`order`)
+
+    def undo_all(self, planned: list[str]) -> None:
+        for agent in reversed(planned):
+            self.undo(agent)
+        planned.clear()
+
+    def drop_start_holds(self) -> None:
+        """The scratch's own start windows go (nothing placed): see `plan_batch`."""
+        for agent in self.held_here:
+            self.table.remove(self.standing.pop(agent).id)
+        self.held_here.clear()
 
 
 def _scratch(asks: Sequence[Ask], table: ReservationTable, dispatch: Dispatcher
              ) -> _Scratch:
     standing: dict[str, NodeWindow] = {}
+    held_here: set[str] = set()
     for ask in asks:
         r = ask.request
         window = None if ask.standing_id is None else table.get(ask.standing_id)
@@ -198,8 +217,9 @@ def _scratch(asks: Sequence[Ask], table: ReservationTable, dispatch: Dispatcher
             window = NodeWindow(table.next_id(), "idle", r.agv_id, r.start, r.start_time,
                                 math.inf)
             table.add(window)
+            held_here.add(r.agv_id)
         standing[r.agv_id] = window
-    return _Scratch(table, dispatch, standing)
+    return _Scratch(table, dispatch, standing, held_here)
 
 
 # -- the order --------------------------------------------------------------------------------
@@ -334,8 +354,24 @@ def plan_batch(asks: Sequence[Ask], table: ReservationTable, dispatch: Dispatche
     for w in standing:
         table.add(w)
     scratch = _scratch(asks, table, dispatch)
+    try:
+        return _search_orders(search, scratch, _first_order(asks, free), free)
+    except BatchFailed:
+        if not scratch.held_here:
+            raise
+    # Second round: AGVs new to the map no longer wall their starts off while unplanned.
+    # Each still stands there until it leaves — its own search makes it leave before
+    # anyone planned earlier comes (or refuses) — so agents whose starts and goals form a
+    # cycle (A to B's start, B to A's) can fit, at the price of more failed searches.
+    scratch.drop_start_holds()
+    return _search_orders(search, scratch, _first_order(asks, free), free)
+
+
+def _search_orders(search: _Search, scratch: _Scratch, order: list[str],
+                   free: dict[str, PlannedRoute]) -> BatchPlan:
+    """The depth-first search over orders from `order`; on failure the scratch table is
+    as it was."""
     batch = set(free)
-    order = _first_order(asks, free)
     stack: list[list[str]] = []
     visited = {tuple(order)}
     planned: list[str] = []
@@ -371,6 +407,7 @@ def plan_batch(asks: Sequence[Ask], table: ReservationTable, dispatch: Dispatche
                 visited.add(tuple(child))
                 stack.append(child)
         if not stack:
+            scratch.undo_all(planned)
             names = sorted(failures, key=lambda a: (-failures[a], a))
             raise BatchFailed(
                 f"no order of the batch fits every AGV ({search.orders_tried} tried): "

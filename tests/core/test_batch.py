@@ -132,6 +132,16 @@ def test_no_order_fits_a_swap_in_a_corridor() -> None:
     assert snapshot(fl) == before and fl._version == 0
 
 
+def test_a_swap_on_an_open_grid_fits_in_the_second_round() -> None:
+    """A drives to B's start and B to A's: with the unplanned agent's start held for good
+    no order fits; the second round lets each leave before the other comes."""
+    fl = Fleet("g", grid_map(4, 6), PAPER_PROFILE, HeuristicCache())
+    routes, plan = fl.plan_batch([item("A", 1, 6), item("B", 6, 1), item("C", 2, 5)])
+    assert plan.orders_tried > 2  # the first round's orders, then the second's
+    assert independent_check(fl, routes) == []
+    assert _start_respected(fl, ["A", "B", "C"]) == []
+
+
 def test_an_agent_that_fits_nowhere_is_named_at_once() -> None:
     fl = line(5)
     fl.set_idle("X", 3)  # stands in the corridor for good
