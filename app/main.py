@@ -32,6 +32,7 @@ from app.api.routes import (
     agvs,
     batches,
     clock,
+    closures,
     events,
     health,
     maps,
@@ -151,7 +152,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _install_offline_docs(app)
     app.state.agv = state
     install_error_handlers(app)
-    for module in (maps, routes, batches, reservations, agvs, clock, events, health, metrics, web):
+    for module in (maps, routes, batches, reservations, closures, agvs, clock, events, health,
+                   metrics, web):
         app.include_router(module.router)
     if STATIC_DIR.is_dir():
         app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")

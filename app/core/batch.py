@@ -418,6 +418,8 @@ def _search_orders(search: _Search, scratch: _Scratch, order: list[str],
 
 
 def new_dispatcher(like: Dispatcher, table: ReservationTable) -> Dispatcher:
-    """A dispatcher over the scratch table, with the fleet's map, mode and clock (its
-    routes and events are the scratch's own: nothing reaches the fleet)."""
-    return Dispatcher(like.map, like.model, table, {}, EventLog(1), like.clock)
+    """A dispatcher over the scratch table, with the fleet's map, mode, clock and closures
+    (read only; its routes and events are the scratch's own: nothing reaches the fleet)."""
+    dispatch = Dispatcher(like.map, like.model, table, {}, EventLog(1), like.clock)
+    dispatch.closures = like.closures
+    return dispatch

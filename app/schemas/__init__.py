@@ -14,6 +14,7 @@ from app.schemas.agvs import (
     ProgressPublic,
 )
 from app.schemas.batches import BatchStatsPublic, RouteBatchCreate, RouteBatchPublic
+from app.schemas.closures import ClosureCreate, ClosureList, ClosurePublic
 from app.schemas.events import AgvRemovedData, ResetData
 from app.schemas.health import HealthPublic, ProblemTypePublic, ReadyPublic
 from app.schemas.maps import (
@@ -58,6 +59,9 @@ __all__ = [
     "BlockedPublic",
     "ClockCreate",
     "ClockPublic",
+    "ClosureCreate",
+    "ClosureList",
+    "ClosurePublic",
     "DelayCreate",
     "FieldError",
     "GridCreate",

@@ -152,6 +152,18 @@ def test_an_agent_that_fits_nowhere_is_named_at_once() -> None:
     assert snapshot(fl) == before
 
 
+def test_a_batch_plans_around_a_closure() -> None:
+    fl = Fleet("g", grid_map(3, 5), PAPER_PROFILE, HeuristicCache())
+    fl.add_closure([3], [], 0.0, None)
+    routes, _ = fl.plan_batch([item("A", 1, 5), item("B", 11, 15)])
+    assert all(3 not in nodes(fl, r.agv_id) for r in routes)
+    assert independent_check(fl, routes) == []
+    before = snapshot(fl)
+    with pytest.raises(BatchFailed):
+        fl.plan_batch([item("C", 6, 3)])  # closed with no end
+    assert snapshot(fl) == before
+
+
 def test_an_idle_agv_of_the_batch_starts_from_its_node() -> None:
     fl = Fleet("g", grid_map(4, 4), PAPER_PROFILE, HeuristicCache())
     fl.set_idle("A", 1, since=0.0)
