@@ -7,11 +7,12 @@ from __future__ import annotations
 import math
 import threading
 import time
+import zlib
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, astuple, dataclass, replace
 from typing import Any, TypeVar
 
-from app.core import engine
+from app.core import batch, engine
 from app.core.closures import Closure
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
@@ -103,7 +104,6 @@ class _Saved:
     closure_pending: dict[str, bool]
     retimings: int
     vehicles: dict[str, VehicleProfile]
-    lane_classes: dict[VehicleProfile, int]
 
 
 class Fleet(FleetClosures):
@@ -139,10 +139,8 @@ class Fleet(FleetClosures):
         self.idle: dict[str, IdleAgv] = {}
         self.closures: dict[str, Closure] = {}
         self.next_closure = 0  # closures made so far (their ids: c-1, c-2, ...)
-        #: AGVs with a vehicle profile of their own (mixed fleets), and each profile's
-        #: lane class (`lane_class`; the map's is 1).
+        #: AGVs with a vehicle profile of their own (mixed fleets).
         self.vehicles: dict[str, VehicleProfile] = {}
-        self.lane_classes: dict[VehicleProfile, int] = {profile: 1}
         #: The map's clock: the latest time a report or heartbeat carried (never goes back).
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
@@ -215,6 +213,71 @@ class Fleet(FleetClosures):
                     return self._finish(planned, dry_run)
         raise AssertionError("unreachable: the last attempt plans under the lock")
 
+    def plan_batch(self, items: list[batch.BatchItem], dry_run: bool = False,
+                   max_seconds: float = 30.0) -> tuple[list[Route], batch.BatchPlan]:
+        """Plan every item conflict-free with the others and with what is held, in an
+        order of the batch's choosing (batch.py), and unless `dry_run` commit them all as
+        one change; nothing is committed on error. The routes come in the items' order."""
+        batch.check_items(items)
+        deadline = time.perf_counter() + max_seconds
+        # As `plan`: search on a copy outside the lock, commit if nothing changed meanwhile.
+        tries = OPTIMISTIC_TRIES if engine.selected() == "native" else 0
+        for attempt in range(tries + 1):
+            with self._lock:
+                version = self._version
+                asks = self._batch_asks(items)
+                windows, next_id = self.table.export()
+                scratch = ReservationTable.restored(self.table.clearance, windows, next_id)
+                dispatch = batch.new_dispatcher(self.dispatch, scratch)
+                if attempt == tries:
+                    found = batch.plan_batch(asks, scratch, dispatch, self.cache,
+                                             self.budget, deadline)
+                    return self._finish_batch(items, found, dry_run)
+            try:
+                found = batch.plan_batch(asks, scratch, dispatch, self.cache, self.budget,
+                                         deadline)
+            except Exception:
+                with self._lock:
+                    if self._version == version:
+                        raise  # nothing changed: the refusal stands
+                continue
+            with self._lock:
+                if self._version == version:
+                    return self._finish_batch(items, found, dry_run)
+        raise AssertionError("unreachable: the last attempt plans under the lock")
+
+    def _batch_asks(self, items: list[batch.BatchItem]) -> list[batch.Ask]:
+        """Each item checked as `plan` checks one (under the lock), naming it if refused."""
+        asks: list[batch.Ask] = []
+        for i, item in enumerate(items):
+            with batch.naming(i, item.agv_id):
+                s, g = self.map.index(item.start), self.map.index(item.goal)
+                t0 = self.clock() if item.start_time is None else float(item.start_time)
+                if item.vehicle is not None:
+                    self._check_vehicle(item.vehicle)
+                request = self._plan_request(item.agv_id, s, g, t0, item.start_heading,
+                                             item.algorithm, item.heuristic, item.vehicle)
+            standing = self._standing_window(item.agv_id)
+            asks.append(batch.Ask(request, None if standing is None else standing.id))
+        new = sum(1 for item in items if self._is_new(item.agv_id))
+        if len(self.routes) + len(self.idle) + new > self.max_agvs:
+            raise LimitReached(f"the batch brings {new} new AGVs to a map that has "
+                               f"{len(self.routes) + len(self.idle)} of at most "
+                               f"{self.max_agvs}")
+        return asks
+
+    def _finish_batch(self, items: list[batch.BatchItem], found: batch.BatchPlan,
+                      dry_run: bool) -> tuple[list[Route], batch.BatchPlan]:
+        """Commit a planned batch in its planning order (unless a dry run): one change."""
+        if not dry_run:
+            records = [{"agv": p.route.agv_id, "route": route_record(p.route)}
+                       for p in found.planned]
+            for planned in found.planned:
+                self._commit(planned)
+            self._record("batch.commit", agvs=[r["agv"] for r in records], routes=records)
+        by_agv = {p.route.agv_id: p.route.snapshot() for p in found.planned}
+        return [by_agv[item.agv_id] for item in items], found
+
     def _plan_request(self, agv_id: str, s: int, g: int, t0: float,
                       start_heading: str | float | _Unset | None, algorithm: str,
                       heuristic: str, vehicle: VehicleProfile | None = None) -> PlanRequest:
@@ -239,11 +302,14 @@ class Fleet(FleetClosures):
 
     # -- mixed fleets ------------------------------------------------------------------------
     def lane_class(self, vehicle: VehicleProfile | None) -> int:
-        """The lane class of a profile: 1 for the map's, then 2, 3, … in the order profiles
-        are first committed (a profile not committed yet gets the next number)."""
-        if vehicle is None:
+        """The lane class of a profile: 1 for the map's, else a number the profile's values
+        give (a checksum: the same for the same profile wherever and whenever it is asked,
+        so requests planned side by side, a batch and a replay agree without keeping a
+        register). Two profiles that shared one (odds of about 10⁻⁹) would follow each
+        other by the overtaking rule, as vehicles of one profile do."""
+        if vehicle is None or vehicle == self.profile:
             return 1
-        return self.lane_classes.get(vehicle, len(self.lane_classes) + 1)
+        return 2 + zlib.crc32(repr(astuple(vehicle)).encode()) % (2**30 - 2)
 
     def _check_vehicle(self, vehicle: VehicleProfile) -> None:
         """A vehicle profile other than the map's plans against the map's table, whose
@@ -262,7 +328,6 @@ class Fleet(FleetClosures):
             self.vehicles.pop(agv_id, None)
             return
         self.vehicles[agv_id] = vehicle
-        self.lane_classes.setdefault(vehicle, len(self.lane_classes) + 1)
 
     def _windows_of(self, route: Route) -> tuple[list[NodeWindow], list[LaneWindow]]:
         return self.dispatch.model_of(route).windows(self.map, route,
@@ -896,7 +961,7 @@ class Fleet(FleetClosures):
                       {a: replace(i) for a, i in self.idle.items()},
                       {i: c.copy() for i, c in self.closures.items()}, self.next_closure,
                       dict(self.dispatch.hold_pending), dict(self.dispatch.closure_pending),
-                      self.retimings, dict(self.vehicles), dict(self.lane_classes))
+                      self.retimings, dict(self.vehicles))
 
     def _roll_back(self, saved: object) -> None:
         assert isinstance(saved, _Saved)
@@ -912,7 +977,6 @@ class Fleet(FleetClosures):
         _refill(self.idle, saved.idle)
         _refill(self.closures, saved.closures)
         _refill(self.vehicles, saved.vehicles)
-        self.lane_classes = dict(saved.lane_classes)
         _refill(self.dispatch.hold_pending, saved.hold_pending)
         _refill(self.dispatch.closure_pending, saved.closure_pending)
         self.dispatch.table = self.table

@@ -166,5 +166,4 @@ class FleetState:
     closure_pending: dict[str, bool]
     next_closure: int
     vehicles: dict[str, VehicleProfile]
-    lane_classes: dict[VehicleProfile, int]
 

@@ -42,6 +42,11 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
         route = route_from_record(a["agv"], a["route"])
         with fleet._lock:
             fleet._commit(PlannedRoute(route, *fleet._windows_of(route)))
+    elif op == "batch.commit":  # one change: every route of the batch, in planning order
+        with fleet._lock:
+            for item in a["routes"]:
+                route = route_from_record(item["agv"], item["route"])
+                fleet._commit(PlannedRoute(route, *fleet._windows_of(route)))
     elif op == "route.replan":
         with fleet._lock:
             fleet._recommit_replan(route_from_record(a["agv"], a["route"]))
@@ -93,7 +98,7 @@ def capture(fleet: Fleet) -> FleetState:
             fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending),
             {i: c.copy() for i, c in fleet.closures.items()},
             dict(fleet.dispatch.closure_pending), fleet.next_closure,
-            dict(fleet.vehicles), dict(fleet.lane_classes))
+            dict(fleet.vehicles))
 
 
 def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
@@ -123,5 +128,4 @@ def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, ma
     fleet.dispatch.closure_pending.update(state.closure_pending)
     fleet.next_closure = state.next_closure
     fleet.vehicles.update(state.vehicles)
-    fleet.lane_classes = dict(state.lane_classes)
     return fleet

@@ -13,6 +13,7 @@ from app.schemas.agvs import (
     ProgressCreate,
     ProgressPublic,
 )
+from app.schemas.batches import BatchStatsPublic, RouteBatchCreate, RouteBatchPublic
 from app.schemas.closures import ClosureCreate, ClosureList, ClosurePublic
 from app.schemas.events import AgvRemovedData, ResetData
 from app.schemas.health import HealthPublic, ProblemTypePublic, ReadyPublic
@@ -54,6 +55,7 @@ __all__ = [
     "AgvRemovedData",
     "ArcCreate",
     "ArcPublic",
+    "BatchStatsPublic",
     "BlockedPublic",
     "ClockCreate",
     "ClockPublic",
@@ -84,6 +86,8 @@ __all__ = [
     "ReservationList",
     "ReservationPublic",
     "ResetData",
+    "RouteBatchCreate",
+    "RouteBatchPublic",
     "RouteCreate",
     "RouteList",
     "RoutePublic",
