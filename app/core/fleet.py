@@ -41,6 +41,9 @@ from app.core.search_stats import PlanningBudget
 __all__ = ["OPTIMISTIC_TRIES", "UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
 
 _V = TypeVar("_V")
+_A = TypeVar("_A")
+_B = TypeVar("_B")
+_C = TypeVar("_C")
 
 #: Searches outside the map's lock before one runs under it.
 OPTIMISTIC_TRIES = 3
@@ -194,15 +197,27 @@ class Fleet(FleetClosures):
         # changes cannot starve it. The Python search (the reference) plans under the lock.
         tries = OPTIMISTIC_TRIES if algorithm == "sipp" and engine.selected() == "native" \
             else 0
+        return self._optimistically(
+            tries,
+            lambda: self._plan_request(agv_id, s, g, t0, start_heading, algorithm, heuristic,
+                                       vehicle),
+            lambda request: plan_route(request, self.cache, self.budget),
+            lambda planned: self._finish(planned, dry_run))
+
+    def _optimistically(self, tries: int, prepare: Callable[[], _A],
+                        search: Callable[[_A], _B], finish: Callable[[_B], _C]) -> _C:
+        """`prepare` under the lock, `search` outside it (against the table as it is then:
+        its window arrays cannot change under it), `finish` under it if nothing changed
+        meanwhile (`_version`); else again, the last try all under the lock, so a stream
+        of changes cannot starve it."""
         for attempt in range(tries + 1):
             with self._lock:
                 version = self._version
-                request = self._plan_request(agv_id, s, g, t0, start_heading, algorithm,
-                                             heuristic, vehicle)
+                asked = prepare()
                 if attempt == tries:
-                    return self._finish(plan_route(request, self.cache, self.budget), dry_run)
+                    return finish(search(asked))
             try:
-                planned = plan_route(request, self.cache, self.budget)
+                found = search(asked)
             except Exception:
                 with self._lock:
                     if self._version == version:
@@ -210,8 +225,8 @@ class Fleet(FleetClosures):
                 continue
             with self._lock:
                 if self._version == version:
-                    return self._finish(planned, dry_run)
-        raise AssertionError("unreachable: the last attempt plans under the lock")
+                    return finish(found)
+        raise AssertionError("unreachable: the last attempt runs under the lock")
 
     def plan_batch(self, items: list[batch.BatchItem], dry_run: bool = False,
                    max_seconds: float = 30.0) -> tuple[list[Route], batch.BatchPlan]:
@@ -222,29 +237,17 @@ class Fleet(FleetClosures):
         deadline = time.perf_counter() + max_seconds
         # As `plan`: search on a copy outside the lock, commit if nothing changed meanwhile.
         tries = OPTIMISTIC_TRIES if engine.selected() == "native" else 0
-        for attempt in range(tries + 1):
-            with self._lock:
-                version = self._version
-                asks = self._batch_asks(items)
-                windows, next_id = self.table.export()
-                scratch = ReservationTable.restored(self.table.clearance, windows, next_id)
-                dispatch = batch.new_dispatcher(self.dispatch, scratch)
-                if attempt == tries:
-                    found = batch.plan_batch(asks, scratch, dispatch, self.cache,
-                                             self.budget, deadline)
-                    return self._finish_batch(items, found, dry_run)
-            try:
-                found = batch.plan_batch(asks, scratch, dispatch, self.cache, self.budget,
-                                         deadline)
-            except Exception:
-                with self._lock:
-                    if self._version == version:
-                        raise  # nothing changed: the refusal stands
-                continue
-            with self._lock:
-                if self._version == version:
-                    return self._finish_batch(items, found, dry_run)
-        raise AssertionError("unreachable: the last attempt plans under the lock")
+
+        def prepare() -> tuple[list[batch.Ask], ReservationTable, Dispatcher]:
+            asks = self._batch_asks(items)
+            windows, next_id = self.table.export()
+            scratch = ReservationTable.restored(self.table.clearance, windows, next_id)
+            return asks, scratch, batch.new_dispatcher(self.dispatch, scratch)
+
+        return self._optimistically(
+            tries, prepare,
+            lambda asked: batch.plan_batch(*asked, self.cache, self.budget, deadline),
+            lambda found: self._finish_batch(items, found, dry_run))
 
     def _batch_asks(self, items: list[batch.BatchItem]) -> list[batch.Ask]:
         """Each item checked as `plan` checks one (under the lock), naming it if refused."""
