@@ -413,9 +413,10 @@ class Fleet(FleetClosures):
         self._own_vehicle(agv, route.vehicle)
         self._place(route, planned.nodes, planned.lanes, from_step=0)
         self.routes[agv] = route
+        route.order_id = f"{agv}-{self.events.last_id + 1}"  # the id of its commit event
+        # Its traversals in closed lanes' orders, named by that order id (set first).
         self.dispatch.order_lane_parts(route)
         self.dispatch.release(route)  # the committed route says how far it is released
-        route.order_id = f"{agv}-{self.events.last_id + 1}"  # the id of its commit event
         self.events.append("route.committed", route.snapshot())
         self.dispatch.release_all()
 
