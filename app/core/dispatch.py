@@ -222,11 +222,19 @@ class Dispatcher:
             if isinstance(w, NodeWindow):
                 out += [_wait_for(b) for b in self.before(w) if not self.passed(b)]
         for part in closure.lanes:
-            for agv, order_id, k in sorted(part.before):
-                route = self.routes.get(agv)
-                if route is not None and route.order_id == order_id and \
-                        route.reported < k < len(route.steps):
-                    out.append(Wait(None, part.ends, agv, None))
+            out += [Wait(None, part.ends, route.agv_id, None)
+                    for route, _ in self._still_before(part)]
+        return out
+
+    def _still_before(self, part: LanePart) -> list[tuple[Route, int]]:
+        """The traversals ordered before a lane part that are not passed yet (route, the
+        step the arc enters), by AGV; entries of routes gone or replaced are skipped."""
+        out: list[tuple[Route, int]] = []
+        for agv, order_id, k in sorted(part.before):
+            route = self.routes.get(agv)
+            if route is not None and route.order_id == order_id and \
+                    route.reported < k < len(route.steps):
+                out.append((route, k))
         return out
 
     def order_lane_parts(self, route: Route, from_step: int = 0) -> None:
@@ -246,12 +254,8 @@ class Dispatcher:
             w = self.table.get(part.window_id)
             if w is None:
                 continue  # pruned
-            bound = -INF
-            for agv, order_id, k in part.before:
-                route = self.routes.get(agv)
-                if route is not None and route.order_id == order_id and \
-                        route.reported < k < len(route.steps):
-                    bound = max(bound, route.steps[k].atime)
+            bound = max((route.steps[k].atime for route, k in self._still_before(part)),
+                        default=-INF)
             if w.start + TIME_EPS < bound:
                 self.table.update(w.id, start=min(bound, w.end))
 

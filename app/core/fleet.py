@@ -298,7 +298,7 @@ class Fleet(FleetClosures):
                  t0: float, heading: float | None, algorithm: str, heuristic: str,
                  held_from: float | None) -> PlanRequest:
         """A search request timed for the vehicle (None or the map's profile: the map's)."""
-        own = None if vehicle is None or vehicle == self.profile else vehicle
+        own = self._own_profile(vehicle)
         return PlanRequest(self.map, own or self.profile, self.table,
                            self.dispatch.model_for(own), agv_id, s, g, t0, heading,
                            algorithm, heuristic, held_from, self.lane_class(own), own)
@@ -310,9 +310,10 @@ class Fleet(FleetClosures):
         so requests planned side by side, a batch and a replay agree without keeping a
         register). Two profiles that shared one (odds of about 10⁻⁹) would follow each
         other by the overtaking rule, as vehicles of one profile do."""
-        if vehicle is None or vehicle == self.profile:
+        own = self._own_profile(vehicle)
+        if own is None:
             return 1
-        return 2 + zlib.crc32(repr(astuple(vehicle)).encode()) % (2**30 - 2)
+        return 2 + zlib.crc32(repr(astuple(own)).encode()) % (2**30 - 2)
 
     def _check_vehicle(self, vehicle: VehicleProfile) -> None:
         """A vehicle profile other than the map's plans against the map's table, whose
@@ -327,10 +328,15 @@ class Fleet(FleetClosures):
 
     def _own_vehicle(self, agv_id: str, vehicle: VehicleProfile | None) -> None:
         """The AGV's profile from now on (None or the map's: the map's)."""
-        if vehicle is None or vehicle == self.profile:
+        own = self._own_profile(vehicle)
+        if own is None:
             self.vehicles.pop(agv_id, None)
-            return
-        self.vehicles[agv_id] = vehicle
+        else:
+            self.vehicles[agv_id] = own
+
+    def _own_profile(self, vehicle: VehicleProfile | None) -> VehicleProfile | None:
+        """A profile of the AGV's own, or None where it is the map's (or none is given)."""
+        return None if vehicle is None or vehicle == self.profile else vehicle
 
     def _windows_of(self, route: Route) -> tuple[list[NodeWindow], list[LaneWindow]]:
         return self.dispatch.model_of(route).windows(self.map, route,

@@ -122,9 +122,9 @@ class FleetClosures:
                     seeds.add(route.agv_id)
         self.closures[closure.id] = closure
         self.dispatch.settle_lanes(closure)
-        self.dispatch.closure_pending[closure.id] = bool(self.dispatch.closure_waits(closure))
-        self.events.append("closure.added",
-                           closure.view(self.dispatch.closure_waits(closure)))
+        waits = self.dispatch.closure_waits(closure)
+        self.dispatch.closure_pending[closure.id] = bool(waits)
+        self.events.append("closure.added", closure.view(waits))
         self._announce(self.dispatch.propagate(sorted(seeds)))
         return closure
 

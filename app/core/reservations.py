@@ -81,12 +81,16 @@ def _place(bucket: SortedKeyList, window: NodeWindow | LaneWindow) -> None:
         window.order = window.start
         return
     if lo < hi and _between(lo, hi) is None:
-        # No float left between the two: number the whole order again, keeping it.
-        for n, w in enumerate(sorted(bucket, key=_order_key)):
-            w.order = float(n)
+        _renumber(bucket)  # no float left between the two
         lo, hi = _neighbours(bucket, i)
     order = _between(lo, hi) if lo < hi else None
     window.order = window.start if order is None else order
+
+
+def _renumber(bucket: Iterable[NodeWindow | LaneWindow]) -> None:
+    """Number a whole order again, 0, 1, 2, …, keeping it."""
+    for n, w in enumerate(sorted(bucket, key=_order_key)):
+        w.order = float(n)
 
 
 def _neighbours(bucket: SortedKeyList, i: int) -> tuple[float, float]:
@@ -180,9 +184,8 @@ class ReservationTable:
         following = [o for o in orders if o > after]
         hi = following[0] if following else INF
         order = _between(after, hi)
-        if order is None:  # no float left between them: number the order again
-            for n, w in enumerate(sorted(bucket, key=_order_key)):
-                w.order = float(n)
+        if order is None:  # no float left between them
+            _renumber(bucket)
             return self.order_after(node, float(sum(o <= after for o in orders)) - 1.0)
         return order
 
