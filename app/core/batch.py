@@ -46,7 +46,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from app.core.conflicts import lane_conflict
 from app.core.dispatch import Dispatcher
 from app.core.environment import PlanRequest
 from app.core.errors import (
@@ -63,6 +62,7 @@ from app.core.kinematics import VehicleProfile
 from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.search_stats import PlanningBudget
+from app.core.validation import conflicting
 
 __all__ = ["Ask", "BatchFailed", "BatchItem", "BatchOutOfTime", "BatchPlan",
            "BatchRequestFailed", "check_items", "naming", "new_dispatcher", "plan_batch"]
@@ -244,15 +244,9 @@ def _blockers(table: ReservationTable, route: PlannedRoute, agent: str,
               batch: set[str]) -> list[str]:
     """The batch agents whose windows meet the route's (planned without them)."""
     found: dict[str, None] = {}  # in the order met, without repeats
-    for w in route.nodes:
-        for other in table.node_blockers(w.node, w.start, w.end, exclude=agent):
-            if other.holder in batch:
-                found[other.holder] = None
-    for lw in route.lanes:
-        for lane in table.lane_blockers(lw.lane, lw.start, lw.end, exclude=agent):
-            if lane.holder in batch and lane_conflict(lw.start, lw.end, lw.direction,
-                                                      lane.start, lane.end, lane.direction):
-                found[lane.holder] = None
+    for _, other, _ in conflicting(table, route.nodes, route.lanes, agent):
+        if other.holder in batch:
+            found[other.holder] = None
     return list(found)
 
 
