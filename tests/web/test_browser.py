@@ -579,7 +579,9 @@ def test_page_shows_a_pending_closure_until_it_is_active(server: str, browser: A
                            state="attached")
     row = page.locator("#closures .closure-row")
     assert "pending" in row.inner_text() and "waits for A at node 2" in row.inner_text()
-    assert "pending" in page.inner_text("#toast")
+    # What the toast said (its text stays once it hides after 3 s; the waits above may
+    # take longer than that on a busy machine).
+    assert "pending" in (page.text_content("#toast") or "")
     assert page.evaluate("document.activeElement.id") == "closure-target"  # focus back
     page.screenshot(path=str(ARTIFACTS / "web-closure-pending.png"))
 
