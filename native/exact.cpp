@@ -1,6 +1,9 @@
 #include "exact.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <utility>
 
 namespace agv {
@@ -31,97 +34,116 @@ void reverse_csr(int32_t size, const std::vector<Edge>& edges, const std::vector
     }
 }
 
-// An indexed 4-ary min-heap of states by distance, with decrease-key: each state is in it
-// at most once (a lazy heap of pairs holds every improvement and was most of the time).
-class StateHeap {
+// A monotone priority queue of (distance, state) — a radix heap. Dijkstra pops distances
+// in non-decreasing order, and non-negative IEEE doubles sort as their bit patterns do, so
+// an entry goes into the bucket of the highest bit where its key differs from the last key
+// popped; a pop that finds bucket 0 empty moves only the lowest non-empty bucket down.
+// Entries are lazy (an improvement is a new entry; the stale one is skipped when popped).
+// With the count graph's buckets below it took a table of the 39k-cell scale map from
+// 54 ms (an indexed 4-ary heap for both) to 17 ms, the same values to the bit.
+class RadixHeap {
 public:
-    explicit StateHeap(size_t size) : pos_(size, -1) {}
-    bool empty() const { return items_.empty(); }
+    bool empty() const { return size_ == 0; }
 
-    void push_or_decrease(int32_t v, double d) {
-        int32_t& at = pos_[static_cast<size_t>(v)];
-        if (at < 0) {
-            at = static_cast<int32_t>(items_.size());
-            items_.push_back({d, v});
-        } else {
-            items_[static_cast<size_t>(at)].first = d;
-        }
-        up(static_cast<size_t>(at));
+    void push(double d, int32_t v) {
+        const uint64_t key = bits(d);
+        buckets_[bucket(key)].push_back({key, v});
+        ++size_;
     }
 
     std::pair<double, int32_t> pop() {
-        const auto top = items_.front();
-        pos_[static_cast<size_t>(top.second)] = -2;  // settled
-        items_.front() = items_.back();
-        items_.pop_back();
-        if (!items_.empty()) {
-            pos_[static_cast<size_t>(items_.front().second)] = 0;
-            down(0);
+        if (buckets_[0].empty()) {
+            size_t i = 1;
+            while (buckets_[i].empty()) ++i;
+            uint64_t least = buckets_[i].front().first;
+            for (const auto& e : buckets_[i]) least = std::min(least, e.first);
+            last_ = least;
+            for (const auto& e : buckets_[i]) buckets_[bucket(e.first)].push_back(e);
+            buckets_[i].clear();
         }
-        return top;
+        const auto e = buckets_[0].back();
+        buckets_[0].pop_back();
+        --size_;
+        double d;
+        std::memcpy(&d, &e.first, sizeof d);
+        return {d, e.second};
     }
-
-    bool settled(int32_t v) const { return pos_[static_cast<size_t>(v)] == -2; }
 
 private:
-    std::vector<std::pair<double, int32_t>> items_;
-    std::vector<int32_t> pos_;  // index in items_, -1 never pushed, -2 popped
+    std::array<std::vector<std::pair<uint64_t, int32_t>>, 65> buckets_;
+    uint64_t last_ = 0;
+    size_t size_ = 0;
 
-    void place(size_t i, std::pair<double, int32_t> item) {
-        items_[i] = item;
-        pos_[static_cast<size_t>(item.second)] = static_cast<int32_t>(i);
+    static uint64_t bits(double d) {
+        uint64_t key;
+        std::memcpy(&key, &d, sizeof key);
+        return key;
     }
-    void up(size_t i) {
-        const auto item = items_[i];
-        while (i > 0) {
-            const size_t parent = (i - 1) / 4;
-            if (!(item.first < items_[parent].first)) break;
-            place(i, items_[parent]);
-            i = parent;
-        }
-        place(i, item);
-    }
-    void down(size_t i) {
-        const auto item = items_[i];
-        const size_t n = items_.size();
-        for (;;) {
-            const size_t first = 4 * i + 1;
-            if (first >= n) break;
-            size_t best = first;
-            const size_t last = std::min(first + 4, n);
-            for (size_t c = first + 1; c < last; ++c) {
-                if (items_[c].first < items_[best].first) best = c;
-            }
-            if (!(items_[best].first < item.first)) break;
-            place(i, items_[best]);
-            i = best;
-        }
-        place(i, item);
+    size_t bucket(uint64_t key) const {
+        return key == last_ ? 0 : static_cast<size_t>(64 - __builtin_clzll(key ^ last_));
     }
 };
 
+// Shortest distances to the sources over the reversed graph (off, from, cost).
 template <class W>
 std::vector<double> dijkstra(const std::vector<int32_t>& off, const std::vector<int32_t>& from,
                              const std::vector<W>& cost, const std::vector<int32_t>& sources) {
     const size_t size = off.size() - 1;
     std::vector<double> dist(size, INF);
-    StateHeap heap(size);
+    RadixHeap heap;
     for (int32_t s : sources) {
         dist[static_cast<size_t>(s)] = 0.0;
-        heap.push_or_decrease(s, 0.0);
+        heap.push(0.0, s);
     }
     while (!heap.empty()) {
         const auto [d, u] = heap.pop();
+        if (d > dist[static_cast<size_t>(u)]) continue;  // stale: improved since
         for (int32_t p = off[static_cast<size_t>(u)]; p < off[static_cast<size_t>(u) + 1]; ++p) {
-            const auto v = from[static_cast<size_t>(p)];
+            const auto v = static_cast<size_t>(from[static_cast<size_t>(p)]);
             const double nd = d + static_cast<double>(cost[static_cast<size_t>(p)]);
-            if (nd < dist[static_cast<size_t>(v)] && !heap.settled(v)) {
-                dist[static_cast<size_t>(v)] = nd;
-                heap.push_or_decrease(v, nd);
+            if (nd < dist[v]) {
+                dist[v] = nd;
+                heap.push(nd, static_cast<int32_t>(v));
             }
         }
     }
     return dist;
+}
+
+// The same for small non-negative integer costs (the count graph: 0, 1, 2): a bucket per
+// distance, each drained in turn, O(states + moves).
+std::vector<double> bucket_dijkstra(const std::vector<int32_t>& off,
+                                    const std::vector<int32_t>& from,
+                                    const std::vector<int32_t>& cost,
+                                    const std::vector<int32_t>& sources) {
+    const size_t size = off.size() - 1;
+    std::vector<int64_t> dist(size, -1);  // -1: not reached
+    std::vector<std::vector<int32_t>> level(1);
+    for (int32_t s : sources) {
+        dist[static_cast<size_t>(s)] = 0;
+        level[0].push_back(s);
+    }
+    for (size_t d = 0; d < level.size(); ++d) {
+        for (size_t i = 0; i < level[d].size(); ++i) {  // 0-cost moves append to this level
+            const auto u = static_cast<size_t>(level[d][i]);
+            if (dist[u] != static_cast<int64_t>(d)) continue;  // stale
+            for (int32_t p = off[u]; p < off[u + 1]; ++p) {
+                const auto v = static_cast<size_t>(from[static_cast<size_t>(p)]);
+                const auto nd = static_cast<int64_t>(d) + cost[static_cast<size_t>(p)];
+                if (dist[v] < 0 || nd < dist[v]) {
+                    dist[v] = nd;
+                    if (level.size() <= static_cast<size_t>(nd)) level.resize(static_cast<size_t>(nd) + 1);
+                    level[static_cast<size_t>(nd)].push_back(static_cast<int32_t>(v));
+                }
+            }
+        }
+        std::vector<int32_t>().swap(level[d]);
+    }
+    std::vector<double> out(size, INF);
+    for (size_t i = 0; i < size; ++i) {
+        if (dist[i] >= 0) out[i] = static_cast<double>(dist[i]);
+    }
+    return out;
 }
 
 bool straight_on(const MapArrays& m, int32_t b, int32_t c) {
@@ -199,7 +221,7 @@ ExactTables exact_tables(const MapArrays& m, int32_t target) {
         }
     }
     // Fewest stops and turns: R_b per run, then Z_b the best stop-and-leave move.
-    const std::vector<double> runs = dijkstra(m.count_off, m.count_from, m.count_cost, into);
+    const std::vector<double> runs = bucket_dijkstra(m.count_off, m.count_from, m.count_cost, into);
     std::vector<double> stopped(arcs, INF);
     size_t move = 0;  // index of (b, c) in stop_turns: arcs in order, then out_arcs(head b)
     for (size_t b = 0; b < arcs; ++b) {

@@ -26,7 +26,7 @@ from app.core.execution import ExecutionModel, StepBounds, backfill, retime_step
 from app.core.graph import WarehouseMap
 from app.core.kinematics import VehicleProfile
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
-from app.core.route import Route
+from app.core.route import Route, Step
 
 __all__ = ["Dispatcher", "Wait"]
 
@@ -85,6 +85,24 @@ def _wait_for(window: NodeWindow) -> Wait:
     return Wait(window.node, None, window.holder, None)
 
 
+@dataclass(frozen=True, slots=True)
+class _Released:
+    """What one release of a route read (`Dispatcher._unchanged`)."""
+
+    route: Route
+    steps: list[Step]
+    window_ids: list[str]
+    table: ReservationTable
+    reported: int
+    released_until: int
+    blocked_from: int | None
+    blocked_by: tuple[Wait, ...]
+    vehicle: VehicleProfile | None
+    clock: float
+    nodes: tuple[tuple[int, int], ...]  # (node, its version then) per node window read
+    lanes: tuple[tuple[int, int], ...]
+
+
 class Dispatcher:
     def __init__(self, wmap: WarehouseMap, model: ExecutionModel, table: ReservationTable,
                  routes: dict[str, Route], events: EventLog,
@@ -102,6 +120,8 @@ class Dispatcher:
         #: The map's closures by id (the fleet's), and whether each is still pending.
         self.closures: dict[str, Closure] = {}
         self.closure_pending: dict[str, bool] = {}
+        #: What each AGV's last release read (`_unchanged`).
+        self._released: dict[str, _Released] = {}
 
     def model_for(self, vehicle: VehicleProfile | None) -> ExecutionModel:
         """The execution model that times a vehicle of this profile (None: the map's)."""
@@ -154,6 +174,8 @@ class Dispatcher:
     def release(self, route: Route) -> bool:
         """Extend the route's released steps as far as the order and horizon allow;
         whether `released_until` grew."""
+        if self._unchanged(route):
+            return False
         steps = route.steps
         last = len(steps) - 1
         stops = [s.tnode for s in steps]
@@ -166,12 +188,19 @@ class Dispatcher:
         # the release is the order's view, computed afresh, and may shrink.
         k = max(route.released_until, route.reported) if self.model.confirmed else route.reported
         waits: list[Wait] = []
+        nodes: list[int] = []  # what the walk read, for the memo
+        lanes: list[int] = []
         while k < last:
             nxt = k + 1
             if route.blocked_from is not None and nxt > route.blocked_from:
                 waits = list(route.blocked_by)
                 break
-            waits = self.waits_of(route, nxt)
+            w, lane = self.node_window(route, nxt), self.lane_window(route, nxt)
+            if w is not None:
+                nodes.append(w.node)
+            if lane is not None:
+                lanes.append(lane.lane)
+            waits = self._waits_at(route, nxt, w, lane)
             if waits or nxt > limit:
                 break
             k = nxt
@@ -183,15 +212,48 @@ class Dispatcher:
                 w = self.node_window(route, i)
                 if w is not None and not w.released:
                     self.table.update(w.id, released=True)
+        self._remember(route, nodes, lanes)
         return grew
+
+    def _remember(self, route: Route, nodes: list[int], lanes: list[int]) -> None:
+        """Note what this release read (release_all runs after every change, over every
+        route: one whose reads did not change is skipped, at the cost of a version check
+        per step it walked)."""
+        node_version, lane_version = self.table.node_version, self.table.lane_version
+        self._released[route.agv_id] = _Released(
+            route, route.steps, route.window_ids, self.table, route.reported,
+            route.released_until, route.blocked_from, route.blocked_by, route.vehicle,
+            self.clock(), tuple((n, node_version.get(n, 0)) for n in nodes),
+            tuple((n, lane_version.get(n, 0)) for n in lanes))
+
+    def _unchanged(self, route: Route) -> bool:
+        """Whether releasing the route again would read exactly what its last release read
+        (and so change nothing): the same route, steps, windows, progress and clock, and
+        no window added, removed or changed at the nodes and lanes its walk looked at.
+        Closures are read outside the table: while there are any, every release walks."""
+        seen = self._released.get(route.agv_id)
+        if seen is None or self.closures or not (
+                seen.route is route and seen.steps is route.steps
+                and seen.window_ids is route.window_ids and seen.table is self.table
+                and seen.reported == route.reported
+                and seen.released_until == route.released_until
+                and seen.blocked_from == route.blocked_from
+                and seen.blocked_by == route.blocked_by and seen.vehicle == route.vehicle
+                and seen.clock == self.clock()):
+            return False
+        node_version, lane_version = self.table.node_version, self.table.lane_version
+        return all(node_version.get(n, 0) == v for n, v in seen.nodes) and \
+            all(lane_version.get(n, 0) == v for n, v in seen.lanes)
 
     def waits_of(self, route: Route, k: int) -> list[Wait]:
         """The unpassed windows before the route's step k."""
+        return self._waits_at(route, k, self.node_window(route, k), self.lane_window(route, k))
+
+    def _waits_at(self, route: Route, k: int, w: NodeWindow | None,
+                  lane: LaneWindow | None) -> list[Wait]:
         out: list[Wait] = []
-        w = self.node_window(route, k)
         if w is not None:
             out += [_wait_for(b) for b in self.before(w) if not self.passed(b)]
-        lane = self.lane_window(route, k)
         if lane is not None:
             arc = self.map.arcs[lane.arc]
             out += [Wait(None, (arc.tail, arc.head), b.holder, None)
@@ -265,6 +327,8 @@ class Dispatcher:
         return [_wait_for(b) for b in self.before(hold) if not self.passed(b)]
 
     def release_all(self) -> None:
+        for agv in [a for a in self._released if a not in self.routes]:
+            del self._released[agv]  # gone: forget what its releases read
         for route in self.routes.values():
             if self.release(route):
                 self.events.append("route.advanced", {

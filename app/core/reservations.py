@@ -127,6 +127,10 @@ class ReservationTable:
         self._holder_nodes: dict[str, dict[int, int]] = {}
         self._safe_cache: dict[int, SafeIntervals] = {}
         self._endless: dict[str, NodeWindow] = {}  # node windows with no end, by id
+        #: How often the windows of each node / lane changed: a reader that remembers
+        #: what it saw there can tell it is still so (the dispatcher's release memo).
+        self.node_version: dict[int, int] = {}
+        self.lane_version: dict[int, int] = {}
         self._next_id = 1
         #: The same windows as flat arrays for the compiled engine (None: not built).
         self.native = WindowArrays(clearance) if native_built() else None
@@ -154,6 +158,7 @@ class ReservationTable:
         self._by_id[window.id] = window
         self._by_holder.setdefault(window.holder, set()).add(window.id)
         if isinstance(window, NodeWindow):
+            self.node_version[window.node] = self.node_version.get(window.node, 0) + 1
             bucket = self._nodes.setdefault(window.node, SortedKeyList(key=_start_key))
             if window.order is None:
                 _place(bucket, window)
@@ -166,6 +171,7 @@ class ReservationTable:
             if self.native is not None:
                 self.native.add_node(window)
         else:
+            self.lane_version[window.lane] = self.lane_version.get(window.lane, 0) + 1
             lanes = self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key))
             if window.order is None:
                 _place(lanes, window)
@@ -199,6 +205,7 @@ class ReservationTable:
         if not ids:
             del self._by_holder[window.holder]
         if isinstance(window, NodeWindow):
+            self.node_version[window.node] += 1
             bucket = self._nodes[window.node]
             bucket.remove(window)
             if not bucket:
@@ -211,6 +218,7 @@ class ReservationTable:
                     del self._holder_nodes[window.holder]
             self._safe_cache.pop(window.node, None)
         else:
+            self.lane_version[window.lane] += 1
             lane_bucket = self._lanes[window.lane]
             lane_bucket.remove(window)
             if not lane_bucket:
