@@ -116,10 +116,11 @@ py::tuple plan(const MapArrays& map, const WindowTable& table, const py::buffer&
         std::shared_lock<std::shared_mutex> reading(table.mutex());
         result = plan_sipp(map, table, h, req);
     }
-    py::list steps;
-    for (const StepOut& s : result.steps) {
-        steps.append(py::make_tuple(s.node, s.atime, s.dtime, s.tnode, s.heading_in,
-                                    s.heading_out, s.arc_in));
+    py::list steps(result.steps.size());  // sized at once: appending was reallocations
+    for (size_t i = 0; i < result.steps.size(); ++i) {
+        const StepOut& s = result.steps[i];
+        steps[i] = py::make_tuple(s.node, s.atime, s.dtime, s.tnode, s.heading_in,
+                                  s.heading_out, s.arc_in);
     }
     return py::make_tuple(static_cast<int>(result.status), steps, result.popped,
                           result.expanded, result.generated, result.reopened);

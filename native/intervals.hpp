@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 #include <optional>
 #include <vector>
@@ -20,7 +21,108 @@ struct Span {
     bool operator==(const Span& o) const { return lo == o.lo && hi == o.hi; }
     bool operator<(const Span& o) const { return lo < o.lo || (lo == o.lo && hi < o.hi); }
 };
-using Spans = std::vector<Span>;
+
+// A sorted set of spans with room for a few in place. Most sets of departures a search
+// builds hold one or two spans; as std::vector each was a heap allocation, and malloc and
+// free were a fifth of a warm search's time (perf, 1,000 AGVs on the 39k-cell map).
+class Spans {
+public:
+    Spans() = default;
+    Spans(std::initializer_list<Span> init) { assign(init.begin(), init.end()); }
+    explicit Spans(size_t n) { resize(n); }
+    Spans(const Spans& o) { assign(o.begin(), o.end()); }
+    Spans(Spans&& o) noexcept { take(o); }
+    Spans& operator=(const Spans& o) {
+        if (this != &o) assign(o.begin(), o.end());
+        return *this;
+    }
+    Spans& operator=(Spans&& o) noexcept {
+        if (this != &o) {
+            release();
+            take(o);
+        }
+        return *this;
+    }
+    ~Spans() { release(); }
+
+    size_t size() const { return size_; }
+    bool empty() const { return size_ == 0; }
+    Span* data() { return data_; }
+    const Span* data() const { return data_; }
+    Span* begin() { return data_; }
+    Span* end() { return data_ + size_; }
+    const Span* begin() const { return data_; }
+    const Span* end() const { return data_ + size_; }
+    Span& operator[](size_t i) { return data_[i]; }
+    const Span& operator[](size_t i) const { return data_[i]; }
+    Span& front() { return data_[0]; }
+    Span& back() { return data_[size_ - 1]; }
+    const Span& front() const { return data_[0]; }
+    const Span& back() const { return data_[size_ - 1]; }
+
+    void clear() { size_ = 0; }
+    void reserve(size_t n) {
+        if (n > cap_) grow(n);
+    }
+    void resize(size_t n) {
+        reserve(n);
+        for (size_t i = size_; i < n; ++i) data_[i] = Span{0.0, 0.0};
+        size_ = n;
+    }
+    void push_back(const Span& s) {
+        if (size_ == cap_) grow(2 * cap_);
+        data_[size_++] = s;
+    }
+    void assign(const Span* first, const Span* last) {
+        const auto n = static_cast<size_t>(last - first);
+        clear();
+        reserve(n);
+        std::copy(first, last, data_);
+        size_ = n;
+    }
+    void swap(Spans& o) noexcept {
+        Spans t(std::move(o));
+        o = std::move(*this);
+        *this = std::move(t);
+    }
+    bool operator==(const Spans& o) const {
+        return size_ == o.size_ && std::equal(begin(), end(), o.begin());
+    }
+
+private:
+    static constexpr size_t INLINE = 4;
+    Span inline_[INLINE];
+    Span* data_ = inline_;
+    size_t size_ = 0;
+    size_t cap_ = INLINE;
+
+    void grow(size_t n) {
+        Span* bigger = new Span[n];
+        std::copy(data_, data_ + size_, bigger);
+        release();
+        data_ = bigger;
+        cap_ = n;
+    }
+    void release() {
+        if (data_ != inline_) delete[] data_;
+        data_ = inline_;
+        cap_ = INLINE;
+    }
+    void take(Spans& o) {  // this is empty, in place
+        if (o.data_ == o.inline_) {
+            std::copy(o.data_, o.data_ + o.size_, inline_);
+            data_ = inline_;
+            cap_ = INLINE;
+        } else {
+            data_ = o.data_;
+            cap_ = o.cap_;
+            o.data_ = o.inline_;
+            o.cap_ = INLINE;
+        }
+        size_ = o.size_;
+        o.size_ = 0;
+    }
+};
 
 // The intervals [los[i] - offset, his[i] - offset] that meet [lo, hi].
 inline void shifted(const std::vector<double>& los, const std::vector<double>& his,

@@ -2,10 +2,11 @@
 // the two can be read side by side; every comparison and tolerance is the Python one.
 #include "sipp.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <optional>
-#include <queue>
 #include <unordered_map>
 
 namespace agv {
@@ -53,15 +54,15 @@ struct Run {
 };
 
 // An open-list entry: key >= 0 is a state, ~key a run. Ordered as search.astar's tuple
-// (f rounded to 1e-6, least count at the end, deeper first, first pushed first).
+// (f rounded to 1e-6, least count at the end, deeper first, first pushed first). Kept to
+// 40 bytes: the heap moves entries about on every push and pop.
 struct Entry {
     double f;
-    double least;
-    double neg_g;
+    double g;
     int64_t tie;
+    int32_t least;  // stops and turns so far plus the fewest still to make (integers)
     int32_t key;
     uint32_t version;
-    double g;
     int32_t count;
 };
 
@@ -69,7 +70,7 @@ struct Later {
     bool operator()(const Entry& a, const Entry& b) const {
         if (a.f != b.f) return a.f > b.f;
         if (a.least != b.least) return a.least > b.least;
-        if (a.neg_g != b.neg_g) return a.neg_g > b.neg_g;
+        if (a.g != b.g) return a.g < b.g;  // deeper (later) first
         return a.tie > b.tie;
     }
 };
@@ -80,22 +81,91 @@ bool better(double g, int32_t count, const State& old) {
     return g < old.g - TIME_EPS || (g <= old.g + TIME_EPS && count < old.count);
 }
 
+// A map from dense keys (node or arc numbers) to values, kept from one search to the next:
+// a slot per key in a flat array, the values in a pool whose entries keep their capacity
+// (`clear()`ed, not freed), and only the keys used are reset. As unordered_maps, every
+// entry was a node to allocate and free again, and hashing besides (perf).
+template <class T>
+class SlotMap {
+public:
+    // Empty, for keys below `keys`.
+    void reset(size_t keys) {
+        for (size_t k : used_keys_) slot_[k] = -1;
+        used_keys_.clear();
+        for (size_t i = 0; i < used_; ++i) pool_[i].clear();
+        used_ = 0;
+        if (slot_.size() < keys) slot_.resize(keys, -1);
+    }
+    // The value of `key`, and whether it was just made (empty).
+    std::pair<T*, bool> get(size_t key) {
+        int32_t& slot = slot_[key];
+        if (slot >= 0) return {&pool_[static_cast<size_t>(slot)], false};
+        slot = static_cast<int32_t>(used_++);
+        used_keys_.push_back(key);
+        if (pool_.size() < used_) pool_.emplace_back();
+        return {&pool_[static_cast<size_t>(slot)], true};
+    }
+    size_t pooled() const { return pool_.size(); }  // values made so far
+
+private:
+    std::vector<int32_t> slot_;  // per key: its value's index in pool_, -1 none
+    std::vector<size_t> used_keys_;
+    std::deque<T> pool_;  // a deque: growing it moves no value a caller still holds
+    size_t used_ = 0;
+};
+
+// What a search allocates, kept per thread from one search to the next and cleared, so
+// their capacity stays: fresh per search, the large ones were mapped and unmapped again
+// each time and freeing the rest cost a malloc_consolidate (perf).
+struct Buffers {
+    std::vector<State> states;
+    std::unordered_map<uint64_t, int32_t> state_index;
+    std::vector<Run> runs;
+    std::vector<Span> pool;  // every open run's departures, one after another
+    std::vector<Entry> heap;
+    SlotMap<SafeIntervals> safe;  // per node, of holders other than the AGV's
+    // Per (arc, entered from a stop?): per count, the absolute times some run already
+    // entered it at, in the order counts first appeared (sipp._entered).
+    SlotMap<std::vector<std::pair<int32_t, Spans>>> entered;
+
+    void clear() {
+        // A search far larger than most gives its memory back rather than keep it.
+        constexpr size_t KEEP = 1 << 16;
+        if (runs.capacity() > KEEP || states.capacity() > KEEP || entered.pooled() > KEEP) {
+            *this = Buffers();
+            return;
+        }
+        states.clear();
+        state_index.clear();
+        runs.clear();
+        pool.clear();
+        heap.clear();
+        safe.reset(0);
+        entered.reset(0);
+    }
+};
+
+Buffers& thread_buffers() {
+    thread_local Buffers buffers;
+    return buffers;
+}
+
 class Search {
 public:
     Search(const MapArrays& map, const WindowTable& table, const HeuristicView& h,
            const SearchRequest& req)
         : map_(map), table_(table), h_(h), req_(req), n_(map.arc_count),
-          began_(std::chrono::steady_clock::now()) {
-        std::vector<Entry> entries;
-        entries.reserve(4096);
-        heap_ = decltype(heap_)(Later(), std::move(entries));
-        states_.reserve(1024);
-        runs_.reserve(4096);
-        pool_.reserve(8192);
-        state_index_.reserve(1024);
-        entered_.reserve(2048);
-        safe_.reserve(512);
+          began_(std::chrono::steady_clock::now()), buffers_(thread_buffers()),
+          states_(buffers_.states), state_index_(buffers_.state_index), runs_(buffers_.runs),
+          pool_(buffers_.pool), heap_(buffers_.heap), safe_(buffers_.safe),
+          entered_(buffers_.entered) {
+        buffers_.clear();
+        safe_.reset(static_cast<size_t>(map.node_count));
+        entered_.reset(2 * static_cast<size_t>(map.arc_count));
     }
+    ~Search() { buffers_.clear(); }
+    Search(const Search&) = delete;
+    Search& operator=(const Search&) = delete;
 
     SearchResult run();
 
@@ -107,16 +177,15 @@ private:
     const int32_t n_;
     const std::chrono::steady_clock::time_point began_;
 
-    std::vector<State> states_;
-    std::unordered_map<uint64_t, int32_t> state_index_;
-    std::vector<Run> runs_;
-    std::vector<Span> pool_;  // every open run's departures, one after another
-    std::priority_queue<Entry, std::vector<Entry>, Later> heap_;
+    Buffers& buffers_;
+    std::vector<State>& states_;
+    std::unordered_map<uint64_t, int32_t>& state_index_;
+    std::vector<Run>& runs_;
+    std::vector<Span>& pool_;
+    std::vector<Entry>& heap_;  // a binary heap by Later (std::push_heap / pop_heap)
     int64_t tie_ = 0;
-    std::unordered_map<int32_t, SafeIntervals> safe_;
-    // Per (arc, entered from a stop?): per count, the absolute times some run already
-    // entered it at, in the order counts first appeared (sipp._entered).
-    std::unordered_map<int64_t, std::vector<std::pair<int32_t, Spans>>> entered_;
+    SlotMap<SafeIntervals>& safe_;
+    SlotMap<std::vector<std::pair<int32_t, Spans>>>& entered_;
     std::vector<char> goal_line_;
     bool goal_line_built_ = false;
     double goal_free_ = INF;
@@ -136,11 +205,9 @@ private:
     double rotation(double angle) const { return map_.rotation_time * angle / 90.0; }
 
     const SafeIntervals& safe(int32_t node) {
-        auto it = safe_.find(node);
-        if (it != safe_.end()) return it->second;
-        SafeIntervals& s = safe_[node];
-        table_.safe_intervals(node, req_.agv, s);
-        return s;
+        auto [s, fresh] = safe_.get(static_cast<size_t>(node));
+        if (fresh) table_.safe_intervals(node, req_.agv, *s);
+        return *s;
     }
 
     double latest(const State& s) {
@@ -263,20 +330,23 @@ void Search::push_state(int32_t node, int32_t arc_in, int32_t j, double g, int32
     s.departure = departure;
     s.arrival = arrival;
     ++s.version;
-    heap_.push(Entry{round6(g + h), count + count_to_go_state(s), -g, tie_++, it->second,
-                     s.version, g, count});
+    heap_.push_back(Entry{round6(g + h), g, tie_++,
+                          count + static_cast<int32_t>(count_to_go_state(s)), it->second,
+                          s.version, count});
+    std::push_heap(heap_.begin(), heap_.end(), Later());
     ++result_.generated;
 }
 
 void Search::push_run(Run&& run, double g, int32_t count, double h) {
     const int32_t id = static_cast<int32_t>(runs_.size());
-    const double least = count + count_to_go_run(run);
+    const auto least = count + static_cast<int32_t>(count_to_go_run(run));
     run.allowed_at = static_cast<uint32_t>(pool_.size());
     run.allowed_n = static_cast<uint32_t>(run.allowed.size());
     pool_.insert(pool_.end(), run.allowed.begin(), run.allowed.end());
     Spans().swap(run.allowed);  // its buffer back to the allocator now, not at the end
     runs_.push_back(std::move(run));
-    heap_.push(Entry{round6(g + h), least, -g, tie_++, ~id, 0, g, count});
+    heap_.push_back(Entry{round6(g + h), g, tie_++, least, ~id, 0, count});
+    std::push_heap(heap_.begin(), heap_.end(), Later());
     ++result_.generated;
 }
 
@@ -374,8 +444,8 @@ Spans Search::uncovered(int32_t arc, bool stopped, double enter, Spans allowed,
     // The departures in `allowed` whose time of entering `arc` (at offset `enter`) no run
     // with at most `count` stops and turns has entered it at yet; recorded.
     const int64_t key = 2 * static_cast<int64_t>(arc) + (stopped ? 1 : 0);
-    auto [found, first] = entered_.try_emplace(key);
-    auto& levels = found->second;
+    auto [found, first] = entered_.get(static_cast<size_t>(key));
+    auto& levels = *found;
     Spans times;
     times.reserve(allowed.size());
     for (const Span& s : allowed) times.push_back({s.lo + enter, s.hi + enter});
@@ -492,8 +562,9 @@ SearchResult Search::run() {
     int32_t goal_count = 0;
     int64_t extra = 0;
     while (!heap_.empty()) {
-        const Entry e = heap_.top();
-        heap_.pop();
+        std::pop_heap(heap_.begin(), heap_.end(), Later());
+        const Entry e = heap_.back();
+        heap_.pop_back();
         if (e.key >= 0 && states_[static_cast<size_t>(e.key)].version != e.version) continue;
         if (have_goal) {
             if (e.f > goal_f || extra >= req_.tie_budget) break;

@@ -38,6 +38,10 @@ struct SafeIntervals {
         return -1;
     }
     bool free() const { return los.size() == 1 && los[0] == -INF && his[0] == INF; }
+    void clear() {
+        los.clear();
+        his.clear();
+    }
 };
 
 class WindowTable {
