@@ -142,12 +142,14 @@ py::tuple exact(const MapArrays& map, int32_t target) {
                           as_bytes(t.counts));
 }
 
-// A change of the window arrays: it waits (GIL released) until no search reads them.
+// A change of the window arrays: it waits (GIL released) until no search reads them. When
+// none does, it takes the lock at once: releasing and retaking the GIL around every one
+// of a route's windows made each add twice as slow (0.7 against 0.39 µs).
 template <class R, class... Args>
 auto changing(R (WindowTable::*method)(Args...)) {
     return [method](WindowTable& table, Args... args) -> R {
-        std::unique_lock<std::shared_mutex> writing(table.mutex(), std::defer_lock);
-        {
+        std::unique_lock<std::shared_mutex> writing(table.mutex(), std::try_to_lock);
+        if (!writing.owns_lock()) {
             py::gil_scoped_release release;
             writing.lock();
         }

@@ -129,8 +129,9 @@ struct Buffers {
     SlotMap<std::vector<std::pair<int32_t, Spans>>> entered;
 
     void clear() {
-        // A search far larger than most gives its memory back rather than keep it.
-        constexpr size_t KEEP = 1 << 16;
+        // A search far larger than most gives its memory back rather than keep it: what a
+        // thread keeps stays a few MiB (a server has dozens of worker threads).
+        constexpr size_t KEEP = 1 << 14;
         if (runs.capacity() > KEEP || states.capacity() > KEEP || entered.pooled() > KEEP) {
             *this = Buffers();
             return;

@@ -155,29 +155,45 @@ class ReservationTable:
         return table
 
     def add(self, window: NodeWindow | LaneWindow) -> None:
+        # Every commit adds a route's windows one by one: no container is made unless it
+        # is missing (setdefault would build one per call).
         self._by_id[window.id] = window
-        self._by_holder.setdefault(window.holder, set()).add(window.id)
+        ids = self._by_holder.get(window.holder)
+        if ids is None:
+            ids = self._by_holder[window.holder] = set()
+        ids.add(window.id)
         if isinstance(window, NodeWindow):
-            self.node_version[window.node] = self.node_version.get(window.node, 0) + 1
-            bucket = self._nodes.setdefault(window.node, SortedKeyList(key=_start_key))
+            node = window.node
+            self.node_version[node] = self.node_version.get(node, 0) + 1
+            bucket = self._nodes.get(node)
+            if bucket is None:
+                bucket = self._nodes[node] = SortedKeyList(key=_start_key)
             if window.order is None:
                 _place(bucket, window)
             bucket.add(window)
-            counts = self._holder_nodes.setdefault(window.holder, {})
-            counts[window.node] = counts.get(window.node, 0) + 1
-            self._safe_cache.pop(window.node, None)
+            counts = self._holder_nodes.get(window.holder)
+            if counts is None:
+                counts = self._holder_nodes[window.holder] = {}
+            counts[node] = counts.get(node, 0) + 1
+            self._safe_cache.pop(node, None)
             if window.hi == INF:
                 self._endless[window.id] = window
             if self.native is not None:
                 self.native.add_node(window)
         else:
-            self.lane_version[window.lane] = self.lane_version.get(window.lane, 0) + 1
-            lanes = self._lanes.setdefault(window.lane, SortedKeyList(key=_start_key))
+            lane = window.lane
+            self.lane_version[lane] = self.lane_version.get(lane, 0) + 1
+            lanes = self._lanes.get(lane)
+            if lanes is None:
+                lanes = self._lanes[lane] = SortedKeyList(key=_start_key)
             if window.order is None:
                 _place(lanes, window)
             lanes.add(window)
-            longest = self._lane_longest.get(window.lane, 0.0)
-            self._lane_longest[window.lane] = max(longest, window.end - window.start)
+            longest = self._lane_longest.get(lane, 0.0)
+            if window.end - window.start > longest:
+                self._lane_longest[lane] = window.end - window.start
+            elif lane not in self._lane_longest:
+                self._lane_longest[lane] = longest
             if self.native is not None:
                 self.native.add_lane(window)
 
