@@ -172,6 +172,27 @@ PYBIND11_MODULE(_engine, m) {
         .def_property_readonly("clearance", &WindowTable::clearance)
         .def_property_readonly("node_window_count", &WindowTable::node_window_count)
         .def_property_readonly("lane_window_count", &WindowTable::lane_window_count)
+        .def("first_conflict", [](const WindowTable& t, const py::buffer& nodes,
+                                  const py::buffer& starts, const py::buffer& ends,
+                                  const py::buffer& lanes, const py::buffer& lane_starts,
+                                  const py::buffer& lane_ends, const py::buffer& directions,
+                                  int32_t exclude) {
+            auto [node_p, n_nodes] = view<int32_t>(nodes, "nodes");
+            auto [start_p, n_starts] = view<double>(starts, "starts");
+            auto [end_p, n_ends] = view<double>(ends, "ends");
+            auto [lane_p, n_lanes] = view<int32_t>(lanes, "lanes");
+            auto [lstart_p, n_lstarts] = view<double>(lane_starts, "lane_starts");
+            auto [lend_p, n_lends] = view<double>(lane_ends, "lane_ends");
+            auto [dir_p, n_dirs] = view<int32_t>(directions, "directions");
+            if (n_starts != n_nodes || n_ends != n_nodes || n_lstarts != n_lanes ||
+                n_lends != n_lanes || n_dirs != n_lanes) {
+                throw py::value_error("first_conflict: the arrays differ in length");
+            }
+            py::gil_scoped_release release;  // the buffers stay alive: the caller holds them
+            std::shared_lock<std::shared_mutex> reading(t.mutex());
+            return t.first_conflict(node_p, start_p, end_p, n_nodes, lane_p, lstart_p, lend_p,
+                                    dir_p, n_lanes, exclude);
+        })
         .def("safe_intervals", [](const WindowTable& t, int32_t node, int32_t exclude) {
             SafeIntervals s;
             std::shared_lock<std::shared_mutex> reading(t.mutex());

@@ -18,7 +18,49 @@ std::vector<T>& bucket_at(std::vector<std::vector<T>>& buckets, int32_t index) {
     return buckets[static_cast<size_t>(index)];
 }
 
+// conflicts.overlaps: open intervals, with the tolerance.
+bool overlaps(double s1, double e1, double s2, double e2) {
+    return s1 < e2 - TIME_EPS && s2 < e1 - TIME_EPS;
+}
+
+// conflicts.lane_conflict (head-on or overtaking) as a yes or no.
+bool lane_conflict(double start, double end, int32_t direction, double other_start,
+                   double other_end, int32_t other_direction) {
+    if (direction != other_direction) return overlaps(start, end, other_start, other_end);
+    return (start < other_start - TIME_EPS && end > other_end + TIME_EPS) ||
+           (other_start < start - TIME_EPS && other_end > end + TIME_EPS);
+}
+
 }  // namespace
+
+int64_t WindowTable::first_conflict(const int32_t* nodes, const double* starts,
+                                    const double* ends, size_t n_nodes, const int32_t* lanes,
+                                    const double* lane_starts, const double* lane_ends,
+                                    const int32_t* directions, size_t n_lanes,
+                                    int32_t exclude) const {
+    for (size_t i = 0; i < n_nodes; ++i) {
+        const int32_t node = nodes[i];
+        if (node < 0 || static_cast<size_t>(node) >= nodes_.size()) continue;
+        // Sorted by lo: once one starts at the end or later, none after it overlaps.
+        for (const NodeWindow& w : nodes_[static_cast<size_t>(node)]) {
+            if (!(w.lo < ends[i] - TIME_EPS)) break;
+            if (w.holder != exclude && overlaps(w.lo, w.hi, starts[i], ends[i])) {
+                return static_cast<int64_t>(i);
+            }
+        }
+    }
+    for (size_t j = 0; j < n_lanes; ++j) {
+        bool meets = false;
+        // ReservationTable.lane_blockers: those that may touch [start, end].
+        lane_windows_from(lanes[j], lane_starts[j], exclude, lane_ends[j] + TIME_EPS,
+                          [&](const LaneWindow& w) {
+            meets = meets || lane_conflict(lane_starts[j], lane_ends[j], directions[j],
+                                           w.start, w.end, w.direction);
+        });
+        if (meets) return static_cast<int64_t>(n_nodes + j);
+    }
+    return -1;
+}
 
 void WindowTable::add_node(int32_t node, double lo, double hi, int32_t holder) {
     auto& bucket = bucket_at(nodes_, node);

@@ -90,6 +90,15 @@ public:
         }
     }
 
+    // validation.conflicting's twin: the first of a route's windows that meets a window
+    // of a holder other than `exclude` by §4's rules (conflicts.py: node overlap; head-on
+    // and overtaking on a lane), as its index — the node windows 0 … n_nodes − 1, the lane
+    // windows after them —, or -1 if none does.
+    int64_t first_conflict(const int32_t* nodes, const double* starts, const double* ends,
+                           size_t n_nodes, const int32_t* lanes, const double* lane_starts,
+                           const double* lane_ends, const int32_t* directions,
+                           size_t n_lanes, int32_t exclude) const;
+
 private:
     mutable std::shared_mutex mutex_;
     double clearance_;

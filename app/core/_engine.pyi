@@ -20,6 +20,9 @@ class WindowTable:
     @property
     def lane_window_count(self) -> int: ...
     def safe_intervals(self, node: int, exclude: int) -> tuple[list[float], list[float]]: ...
+    def first_conflict(self, nodes: Buffer, starts: Buffer, ends: Buffer, lanes: Buffer,
+                       lane_starts: Buffer, lane_ends: Buffer, directions: Buffer,
+                       exclude: int) -> int: ...
 
 class MapArrays:
     def __init__(

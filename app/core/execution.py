@@ -143,10 +143,14 @@ class ExecutionModel:
                  for i, (step, (start, end)) in enumerate(zip(steps, spans, strict=True))]
         lanes: list[LaneWindow] = []
         if not self.confirmed:
+            arcs = wmap.arcs
             for i in range(len(steps) - 1):
                 step, nxt = steps[i], steps[i + 1]
-                arc = wmap.arc_between(step.node, nxt.node)
-                assert arc is not None and step.dtime is not None
+                # The arc it ran on, as the search said (else looked up by its ends).
+                arc = arcs[nxt.arc_in] if nxt.arc_in is not None else \
+                    wmap.arc_between(step.node, nxt.node)
+                assert arc is not None and arc.tail == step.node and arc.head == nxt.node
+                assert step.dtime is not None
                 lanes.append(LaneWindow("", route.agv_id, arc.lane,
                                         arc.direction * lane_class, arc.index,
                                         step.dtime, nxt.atime, i))

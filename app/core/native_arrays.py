@@ -3,7 +3,8 @@
 - the reservation table's windows, sorted per node (lo, hi, holder) and per lane (start,
   end, direction, holder), kept in step by `ReservationTable.add` / `remove` (every change
   of a window goes through those two), so a request hands the engine its table as it is,
-  with nothing rebuilt; holders are numbered here, once each, for int comparisons;
+  with nothing rebuilt; holders are numbered here, once each, for int comparisons; the
+  check of a planned route's windows against them (`WindowArrays.first_conflict`);
 - a map's arcs and adjacency with one profile's arc times, built once per map and profile;
 - the exact heuristic's tables (heuristics.build_table), by its Dijkstra in C++.
 """
@@ -62,6 +63,18 @@ class WindowArrays:
         self.native.add_lane(window.lane, window.start, window.end, window.direction, holder)
         self._added[window.id] = (False, window.lane, window.start, window.end,
                                   window.direction, holder)
+
+    def first_conflict(self, nodes: Sequence[NodeWindow], lanes: Sequence[LaneWindow],
+                       holder: str) -> int:
+        """validation.conflicting's compiled twin, GIL released: the index of the first of
+        these windows (node windows, then lane windows) that meets another holder's, or
+        -1. A planned route's check costs a few arrays instead of a walk over the table's
+        Python objects, and lets other threads run meanwhile."""
+        return int(self.native.first_conflict(
+            array("i", [w.node for w in nodes]), array("d", [w.start for w in nodes]),
+            array("d", [w.end for w in nodes]), array("i", [w.lane for w in lanes]),
+            array("d", [w.start for w in lanes]), array("d", [w.end for w in lanes]),
+            array("i", [w.direction for w in lanes]), self.holder_index(holder)))
 
     def remove(self, window_id: str) -> None:
         is_node, index, lo, hi, direction, holder = self._added.pop(window_id)

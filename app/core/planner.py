@@ -103,7 +103,8 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
     route = Route(agv_id, steps, start_time, stats, start_heading=request.start_heading,
                   held_from=request.held_from, vehicle=request.vehicle)
     nodes, lanes = request.execution.windows(wmap, route, request.lane_class)
-    conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id)
+    conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id,
+                               compiled=engine.selected() == "native")
     if conflicts:
         who = ("the paper's rules produced" if request.algorithm == "paper"
                else "the planner produced")

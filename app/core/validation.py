@@ -42,9 +42,19 @@ def find_conflicts(
     lanes: list[LaneWindow],
     holder: str,
     limit: int = 5,
+    compiled: bool = False,
 ) -> list[str]:
     """Plain-words descriptions of the conflicts (at most `limit`) of these windows with
-    every window of another holder."""
+    every window of another holder. `compiled`: ask the engine's twin of `conflicting`
+    first (GIL released); only windows it finds a conflict for are walked here, to be
+    worded (and if it found one this walk does not, that is said too: refused)."""
+    if compiled and table.native is not None:
+        first = table.native.first_conflict(nodes, lanes, holder)
+        if first < 0:
+            return []
+        words = find_conflicts(wmap, table, nodes, lanes, holder, limit)
+        return words or [f"the compiled check found a conflict of window {first} that the "
+                         "Python check does not (please report this)"]
     found: list[str] = []
     for mine, other, rule in conflicting(table, nodes, lanes, holder):
         if isinstance(mine, NodeWindow) and isinstance(other, NodeWindow):

@@ -14,6 +14,7 @@ import math
 import threading
 import time
 from collections import Counter
+from dataclasses import replace
 
 import pytest
 from hypothesis import given, note, settings
@@ -35,9 +36,10 @@ from app.core.environment import PlanRequest
 from app.core.execution import ExecutionModel
 from app.core.heuristics import ExactTable, _ExactGraph, build_table
 from app.core.planner import plan_route
-from app.core.reservations import NodeWindow, ReservationTable
+from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.search import NoPath
 from app.core.search_stats import SearchStats
+from app.core.validation import conflicting
 from tests.core.test_properties import PLANNED, Instance, apply, build, instances, scenarios
 from tests.support.checker import check_route_kinematics
 from tests.support.core_helpers import independent_check, plain_map, plain_profile, plain_route
@@ -129,6 +131,70 @@ def test_window_arrays_stay_in_step_with_the_table(
                 assert (los, his) == (safe.los, safe.his), (node, holder)
         assert table.native.native.node_window_count == sum(1 for _ in table.node_windows())
         assert table.native.native.lane_window_count == sum(1 for _ in table.lane_windows())
+
+
+def _placed(w: NodeWindow | LaneWindow, how: str, shift: float, stretch: float
+            ) -> tuple[float, float]:
+    """A span made from a window's: moved (by shift, stretched), or against it."""
+    tenth = 0.1 * min(w.end - w.start, 10.0)
+    if how == "moved" or not math.isfinite(w.end - w.start):
+        return w.start + shift, max(w.start, w.end + stretch) + shift
+    return {"inside": (w.start + tenth, w.end - tenth),
+            "around": (w.start - tenth, w.end + tenth),
+            "before": (w.start - 1.0, w.start + tenth),
+            "after": (w.end - tenth, w.end + 1.0)}[how]
+
+
+@settings(max_examples=120, **COMMON)  # type: ignore[arg-type]
+@given(scenario=scenarios(), shift=st.floats(-3.0, 3.0), stretch=st.floats(-2.0, 2.0),
+       data=st.data())
+def test_the_compiled_conflict_check_finds_what_validation_finds(
+    scenario: tuple[MapSpec, str, list[tuple[object, ...]]], shift: float, stretch: float,
+    data: st.DataObject,
+) -> None:
+    """Windows made from the table's own (moved by `shift` and `stretch`, or placed just
+    against one: so some meet others', at a node, head-on or overtaking, and some do not),
+    checked against the table: the compiled check names the first window
+    validation.conflicting finds a clash for, or none when it finds none."""
+    spec, profile, ops = scenario
+    fl = fleet(spec.build(), PROFILES[profile])
+    for op in ops:
+        with contextlib.suppress(CoreError):
+            apply(fl, op)
+    table = fl.table
+    assert table.native is not None
+    holders = sorted({w.holder for w in table.node_windows()} |
+                     {w.holder for w in table.lane_windows()})
+    for holder in holders:
+        # Everyone else's windows as this holder's, moved at random, or just inside, just
+        # around, ending just after or starting just before the other one's (overtaking
+        # either way round on a lane, when they go the same way; a touch at either end).
+        way = data.draw(st.sampled_from([1, -1]))
+        how = data.draw(st.sampled_from(["moved", "inside", "around", "before", "after"]))
+
+        def span(w: NodeWindow | LaneWindow, how: str = how) -> tuple[float, float]:
+            return _placed(w, how, shift, stretch)
+
+        moved_nodes = [replace(w, holder=holder, start=span(w)[0], end=span(w)[1],
+                               released=False)
+                       for w in table.node_windows() if w.holder != holder]
+        moved_lanes = [replace(w, holder=holder, start=span(w)[0], end=span(w)[1],
+                               direction=way * w.direction)
+                       for w in table.lane_windows() if w.holder != holder]
+        exclude = data.draw(st.sampled_from([holder, holder, "nobody"]))
+        # The node windows alone, the lane windows alone (else a node clash, found first,
+        # would hide every lane rule), and both.
+        for nodes, lanes in ((moved_nodes, []), ([], moved_lanes), (moved_nodes, moved_lanes)):
+            clash = next(conflicting(table, nodes, lanes, exclude), None)
+            first = table.native.first_conflict(nodes, lanes, exclude)
+            STATS[f"conflict check: {clash[2] if clash else 'none'}"] += 1
+            if clash is None:
+                assert first == -1, (holder, exclude)
+            else:
+                mine = clash[0]
+                expected = (nodes.index(mine) if isinstance(mine, NodeWindow)
+                            else len(nodes) + lanes.index(mine))
+                assert first == expected, (holder, exclude)
 
 
 def test_budget_and_refusal_are_the_python_engines() -> None:
