@@ -99,8 +99,10 @@ class _Released:
     blocked_by: tuple[Wait, ...]
     vehicle: VehicleProfile | None
     clock: float
-    nodes: tuple[tuple[int, int], ...]  # (node, its version then) per node window read
-    lanes: tuple[tuple[int, int], ...]
+    nodes: tuple[int, ...]  # the nodes of the windows read, and their versions then
+    node_versions: tuple[int, ...]
+    lanes: tuple[int, ...]
+    lane_versions: tuple[int, ...]
 
 
 class Dispatcher:
@@ -219,12 +221,13 @@ class Dispatcher:
         """Note what this release read (release_all runs after every change, over every
         route: one whose reads did not change is skipped, at the cost of a version check
         per step it walked)."""
+        # Every node and lane read held a window then: each has a version.
         node_version, lane_version = self.table.node_version, self.table.lane_version
         self._released[route.agv_id] = _Released(
             route, route.steps, route.window_ids, self.table, route.reported,
             route.released_until, route.blocked_from, route.blocked_by, route.vehicle,
-            self.clock(), tuple((n, node_version.get(n, 0)) for n in nodes),
-            tuple((n, lane_version.get(n, 0)) for n in lanes))
+            self.clock(), tuple(nodes), tuple(map(node_version.__getitem__, nodes)),
+            tuple(lanes), tuple(map(lane_version.__getitem__, lanes)))
 
     def _unchanged(self, route: Route) -> bool:
         """Whether releasing the route again would read exactly what its last release read
@@ -242,8 +245,8 @@ class Dispatcher:
                 and seen.clock == self.clock()):
             return False
         node_version, lane_version = self.table.node_version, self.table.lane_version
-        return all(node_version.get(n, 0) == v for n, v in seen.nodes) and \
-            all(lane_version.get(n, 0) == v for n, v in seen.lanes)
+        return tuple(map(node_version.__getitem__, seen.nodes)) == seen.node_versions and \
+            tuple(map(lane_version.__getitem__, seen.lanes)) == seen.lane_versions
 
     def waits_of(self, route: Route, k: int) -> list[Wait]:
         """The unpassed windows before the route's step k."""
