@@ -26,8 +26,11 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
+# Tests marked `alone` time two threads side by side: they run after the others, by
+# themselves, since a busy second worker would serialise them.
 test: $(STAMP) lint typecheck test-js
-	$(BIN)/python -m pytest -n 2 --dist loadfile
+	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not alone"
+	$(BIN)/python -m pytest -m alone
 
 # The web view's modules (app/static/js) with Node's own test runner: Node alone, no npm.
 NODE ?= node

@@ -33,6 +33,7 @@ from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.journal import NO_JOURNAL, Journal, route_record
 from app.core.kinematics import VehicleProfile
+from app.core.native_arrays import map_arrays
 from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step
@@ -157,6 +158,11 @@ class Fleet(FleetClosures):
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
         self.dispatch.closures = self.closures
+        if engine.selected() == "native":
+            # The engine's arrays of the map (its exact heuristic's graphs too) now, when
+            # the map is registered, not inside its first route request (17 ms on a
+            # 10k-cell map).
+            map_arrays(wmap, profile)
 
     @property
     def confirmed(self) -> bool:

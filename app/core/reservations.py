@@ -9,10 +9,10 @@ are derived from its windows and cached until they change. Every window has an i
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right, insort_right
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
-
-from sortedcontainers import SortedKeyList
+from typing import Any
 
 from app.core.conflicts import FREE, TIME_EPS, SafeIntervals, free_intervals, overlaps
 from app.core.native_arrays import WindowArrays, native_built
@@ -70,12 +70,33 @@ def _start_key(window: NodeWindow | LaneWindow) -> float:
     return window.start
 
 
-def _place(bucket: SortedKeyList, window: NodeWindow | LaneWindow) -> None:
+# A node's or lane's windows: a plain list kept sorted by start. Most hold a handful, and
+# a sorted container of its own per node cost more to make and fill than the bisections
+# it saves (a commit adds a window at each node and lane of its route).
+Bucket = list[Any]
+
+
+def _insert(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
+    insort_right(bucket, window, key=_start_key)
+
+
+def _take_out(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
+    """Remove this very window (not an equal one) from its bucket."""
+    i = bisect_left(bucket, window.start, key=_start_key)
+    while i < len(bucket) and bucket[i].start == window.start:
+        if bucket[i] is window:
+            del bucket[i]
+            return
+        i += 1
+    raise ValueError(f"window {window.id} is not where its start puts it")
+
+
+def _place(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
     """Give a new window its place in the order of its node or lane: where its start falls
     among the others (once re-timing has settled, starts and order agree), as a number
     between its neighbours' orders (its own start when that fits, so orders stay close to
     times)."""
-    i = bucket.bisect_key_right(window.start)
+    i = bisect_right(bucket, window.start, key=_start_key)
     lo, hi = _neighbours(bucket, i)
     if lo < window.start < hi or (window.start == -INF and i == 0 and hi > -INF):
         window.order = window.start
@@ -93,7 +114,7 @@ def _renumber(bucket: Iterable[NodeWindow | LaneWindow]) -> None:
         w.order = float(n)
 
 
-def _neighbours(bucket: SortedKeyList, i: int) -> tuple[float, float]:
+def _neighbours(bucket: Bucket, i: int) -> tuple[float, float]:
     lo = _order_key(bucket[i - 1]) if i > 0 else -INF
     hi = _order_key(bucket[i]) if i < len(bucket) else INF
     return lo, hi
@@ -119,8 +140,8 @@ class ReservationTable:
 
     def __init__(self, clearance: float) -> None:
         self.clearance = clearance
-        self._nodes: dict[int, SortedKeyList] = {}
-        self._lanes: dict[int, SortedKeyList] = {}
+        self._nodes: dict[int, Bucket] = {}
+        self._lanes: dict[int, Bucket] = {}
         self._lane_longest: dict[int, float] = {}
         self._by_id: dict[str, NodeWindow | LaneWindow] = {}
         self._by_holder: dict[str, set[str]] = {}
@@ -167,10 +188,10 @@ class ReservationTable:
             self.node_version[node] = self.node_version.get(node, 0) + 1
             bucket = self._nodes.get(node)
             if bucket is None:
-                bucket = self._nodes[node] = SortedKeyList(key=_start_key)
+                bucket = self._nodes[node] = []
             if window.order is None:
                 _place(bucket, window)
-            bucket.add(window)
+            _insert(bucket, window)
             counts = self._holder_nodes.get(window.holder)
             if counts is None:
                 counts = self._holder_nodes[window.holder] = {}
@@ -185,10 +206,10 @@ class ReservationTable:
             self.lane_version[lane] = self.lane_version.get(lane, 0) + 1
             lanes = self._lanes.get(lane)
             if lanes is None:
-                lanes = self._lanes[lane] = SortedKeyList(key=_start_key)
+                lanes = self._lanes[lane] = []
             if window.order is None:
                 _place(lanes, window)
-            lanes.add(window)
+            _insert(lanes, window)
             longest = self._lane_longest.get(lane, 0.0)
             if window.end - window.start > longest:
                 self._lane_longest[lane] = window.end - window.start
@@ -223,7 +244,7 @@ class ReservationTable:
         if isinstance(window, NodeWindow):
             self.node_version[window.node] += 1
             bucket = self._nodes[window.node]
-            bucket.remove(window)
+            _take_out(bucket, window)
             if not bucket:
                 del self._nodes[window.node]
             counts = self._holder_nodes[window.holder]
@@ -236,7 +257,7 @@ class ReservationTable:
         else:
             self.lane_version[window.lane] += 1
             lane_bucket = self._lanes[window.lane]
-            lane_bucket.remove(window)
+            _take_out(lane_bucket, window)
             if not lane_bucket:
                 del self._lanes[window.lane]
                 del self._lane_longest[window.lane]
@@ -343,7 +364,10 @@ class ReservationTable:
             return
         # No window is longer than the lane's longest: none starting before this ends late.
         earliest = start - self._lane_longest[lane] - TIME_EPS
-        for w in bucket.irange_key(earliest, starting_by):
+        for i in range(bisect_left(bucket, earliest, key=_start_key), len(bucket)):
+            w = bucket[i]
+            if starting_by is not None and w.start > starting_by:
+                break
             if w.holder != exclude and w.end > start - TIME_EPS:
                 yield w
 

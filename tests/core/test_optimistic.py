@@ -11,7 +11,15 @@ from typing import Any
 
 import pytest
 
-from app.core import Fleet, HeuristicCache, NoRoute, VehicleProfile, engine, grid_map
+from app.core import (
+    Fleet,
+    HeuristicCache,
+    NoRoute,
+    PlanningBudget,
+    VehicleProfile,
+    engine,
+    grid_map,
+)
 from app.core import planner as planner_module
 from tests.support.core_helpers import fleet, independent_check
 
@@ -21,8 +29,10 @@ SIDE = 300
 
 def walled_fleet() -> Fleet:
     """A big grid whose far corner is walled off for good: a search for it looks at every
-    state (about a second) before it says no route."""
-    fl = Fleet("big", grid_map(SIDE, SIDE), VehicleProfile(), HeuristicCache())
+    state (about half a second) before it says no route — with a budget above their
+    number, so it is the map's size, not the default budget, that sets how long."""
+    fl = Fleet("big", grid_map(SIDE, SIDE), VehicleProfile(), HeuristicCache(),
+               budget=PlanningBudget(max_expansions=2_000_000, max_seconds=60.0))
     goal = SIDE * SIDE
     for node in (goal - 1, goal - SIDE):
         fl.add_hold("wall", node, -1e9, math.inf)
@@ -52,6 +62,7 @@ def test_reads_and_other_changes_do_not_wait_for_a_search() -> None:
     assert read < out["S"] / 5, (read, out["S"])
 
 
+@pytest.mark.alone
 def test_two_searches_on_one_map_run_at_once() -> None:
     fl = walled_fleet()
     one: dict[str, Any] = {}
