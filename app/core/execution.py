@@ -22,12 +22,20 @@ from dataclasses import dataclass
 
 from app.core.conflicts import TIME_EPS
 from app.core.errors import InvalidProfile
-from app.core.graph import WarehouseMap
+from app.core.graph import Arc, WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
 from app.core.reservations import LaneWindow, NodeWindow
 from app.core.route import Route, Step
 
-__all__ = ["MODES", "ExecutionModel", "Retimed", "StepBounds", "backfill", "retime_steps"]
+__all__ = [
+    "MODES",
+    "ExecutionModel",
+    "Retimed",
+    "StepBounds",
+    "WindowColumns",
+    "backfill",
+    "retime_steps",
+]
 
 MODES = ("timetable", "confirmed")
 INF = math.inf
@@ -136,25 +144,29 @@ class ExecutionModel:
         itself; the goal's with no end) and lane windows [dtime(u), atime(v)]; confirmed,
         node windows [commit, confirm] only. A lane window's direction is the arc's times
         the vehicle's `lane_class` (mixed fleets: only the same class may follow)."""
+        return self.columns(wmap, route, lane_class).objects()
+
+    def columns(self, wmap: WarehouseMap, route: Route, lane_class: int = 1
+                ) -> WindowColumns:
+        """The same windows as columns (what the compiled check reads; `objects` makes
+        the windows themselves, which only a commit, or a conflict to word, needs)."""
         steps = route.steps
-        spans = self.spans(wmap, steps, route.start_window_begin)
-        nodes = [NodeWindow("", "route", route.agv_id, step.node, start, end, step.atime,
-                            step.dtime, step.tnode, i)
-                 for i, (step, (start, end)) in enumerate(zip(steps, spans, strict=True))]
-        lanes: list[LaneWindow] = []
+        arcs: list[Arc] = []
+        departures: list[float] = []
         if not self.confirmed:
-            arcs = wmap.arcs
+            all_arcs = wmap.arcs
             for i in range(len(steps) - 1):
                 step, nxt = steps[i], steps[i + 1]
                 # The arc it ran on, as the search said (else looked up by its ends).
-                arc = arcs[nxt.arc_in] if nxt.arc_in is not None else \
+                arc = all_arcs[nxt.arc_in] if nxt.arc_in is not None else \
                     wmap.arc_between(step.node, nxt.node)
                 assert arc is not None and arc.tail == step.node and arc.head == nxt.node
                 assert step.dtime is not None
-                lanes.append(LaneWindow("", route.agv_id, arc.lane,
-                                        arc.direction * lane_class, arc.index,
-                                        step.dtime, nxt.atime, i))
-        return nodes, lanes
+                arcs.append(arc)
+                departures.append(step.dtime)
+        return WindowColumns(route.agv_id, steps,
+                             self.spans(wmap, steps, route.start_window_begin), arcs,
+                             departures, lane_class)
 
     def spans_of(self, wmap: WarehouseMap, steps: Sequence[Step], stops: Sequence[bool],
                  atimes: Sequence[float], dtimes: Sequence[float], held_from: float
@@ -173,6 +185,31 @@ class ExecutionModel:
                 end = INF if k == last else dtimes[k] + c
             out.append((start, end))
         return out
+
+
+@dataclass(frozen=True, slots=True)
+class WindowColumns:
+    """A route's windows as columns: its steps with their [start, end] spans (node
+    windows) and, on timetable maps, the arc into each step after the first and the
+    departure onto it (its lane window runs from there to the step's arrival)."""
+
+    agv_id: str
+    steps: list[Step]
+    spans: list[tuple[float, float]]
+    arcs: list[Arc]
+    departures: list[float]
+    lane_class: int
+
+    def objects(self) -> tuple[list[NodeWindow], list[LaneWindow]]:
+        steps, agv = self.steps, self.agv_id
+        nodes = [NodeWindow("", "route", agv, step.node, start, end, step.atime,
+                            step.dtime, step.tnode, i)
+                 for i, (step, (start, end)) in enumerate(zip(steps, self.spans,
+                                                              strict=True))]
+        lanes = [LaneWindow("", agv, arc.lane, arc.direction * self.lane_class, arc.index,
+                            self.departures[i], steps[i + 1].atime, i)
+                 for i, arc in enumerate(self.arcs)]
+        return nodes, lanes
 
 
 @dataclass(slots=True)

@@ -29,6 +29,7 @@ except ImportError:  # not built (a source tree without `pip install`): Python e
     _engine = None  # type: ignore[assignment]
 
 if TYPE_CHECKING:
+    from app.core.execution import WindowColumns
     from app.core.reservations import LaneWindow, NodeWindow
 
 __all__ = ["WindowArrays", "exact_tables", "map_arrays", "native_built"]
@@ -68,13 +69,28 @@ class WindowArrays:
                        holder: str) -> int:
         """validation.conflicting's compiled twin, GIL released: the index of the first of
         these windows (node windows, then lane windows) that meets another holder's, or
-        -1. A planned route's check costs a few arrays instead of a walk over the table's
-        Python objects, and lets other threads run meanwhile."""
+        -1."""
+        return self._first_conflict(
+            [w.node for w in nodes], [w.start for w in nodes], [w.end for w in nodes],
+            [w.lane for w in lanes], [w.start for w in lanes], [w.end for w in lanes],
+            [w.direction for w in lanes], holder)
+
+    def first_conflict_of(self, columns: WindowColumns, holder: str) -> int:
+        """The same for a planned route's windows as columns: no window objects made."""
+        steps, spans, arcs = columns.steps, columns.spans, columns.arcs
+        return self._first_conflict(
+            [s.node for s in steps], [lo for lo, _ in spans], [hi for _, hi in spans],
+            [a.lane for a in arcs], columns.departures,
+            [steps[i + 1].atime for i in range(len(arcs))],
+            [a.direction * columns.lane_class for a in arcs], holder)
+
+    def _first_conflict(self, nodes: list[int], starts: list[float], ends: list[float],
+                        lanes: list[int], lane_starts: list[float],
+                        lane_ends: list[float], directions: list[int], holder: str) -> int:
         return int(self.native.first_conflict(
-            array("i", [w.node for w in nodes]), array("d", [w.start for w in nodes]),
-            array("d", [w.end for w in nodes]), array("i", [w.lane for w in lanes]),
-            array("d", [w.start for w in lanes]), array("d", [w.end for w in lanes]),
-            array("i", [w.direction for w in lanes]), self.holder_index(holder)))
+            array("i", nodes), array("d", starts), array("d", ends), array("i", lanes),
+            array("d", lane_starts), array("d", lane_ends),
+            array("i", directions), self.holder_index(holder)))
 
     def remove(self, window_id: str) -> None:
         is_node, index, lo, hi, direction, holder = self._added.pop(window_id)

@@ -7,12 +7,12 @@ fleet does, under its lock).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from app.core import engine
 from app.core.conflicts import TIME_EPS
 from app.core.environment import PlanRequest
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected
+from app.core.execution import WindowColumns
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HEURISTICS, HeuristicCache
 from app.core.paper import PaperEnvironment
@@ -49,14 +49,33 @@ def _start_latest(
     return latest
 
 
-@dataclass(frozen=True, slots=True)
 class PlannedRoute:
     """A route and the windows it would hold (validated against the table; without ids
-    until the fleet commits them)."""
+    until the fleet commits them). Given as columns, the window objects are made when
+    first asked for: a dry run never needs them."""
 
-    route: Route
-    nodes: list[NodeWindow]
-    lanes: list[LaneWindow]
+    __slots__ = ("_columns", "_lanes", "_nodes", "route")
+
+    def __init__(self, route: Route, nodes: list[NodeWindow] | None = None,
+                 lanes: list[LaneWindow] | None = None,
+                 columns: WindowColumns | None = None) -> None:
+        assert (nodes is None) == (lanes is None) != (columns is None)
+        self.route = route
+        self._nodes, self._lanes, self._columns = nodes, lanes, columns
+
+    def _made(self) -> tuple[list[NodeWindow], list[LaneWindow]]:
+        if self._nodes is None or self._lanes is None:
+            assert self._columns is not None
+            self._nodes, self._lanes = self._columns.objects()
+        return self._nodes, self._lanes
+
+    @property
+    def nodes(self) -> list[NodeWindow]:
+        return self._made()[0]
+
+    @property
+    def lanes(self) -> list[LaneWindow]:
+        return self._made()[1]
 
 
 def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudget
@@ -102,9 +121,17 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
                       counter.generated, counter.reopened, counter.elapsed_ms(), warm)
     route = Route(agv_id, steps, start_time, stats, start_heading=request.start_heading,
                   held_from=request.held_from, vehicle=request.vehicle)
-    nodes, lanes = request.execution.windows(wmap, route, request.lane_class)
-    conflicts = find_conflicts(wmap, table, nodes, lanes, agv_id,
-                               compiled=engine.selected() == "native")
+    columns = request.execution.columns(wmap, route, request.lane_class)
+    planned = PlannedRoute(route, columns=columns)
+    # The compiled twin of the check first (no Python objects, GIL released); the Python
+    # walk only words what it finds, or checks alone with the Python engine.
+    first = (table.native.first_conflict_of(columns, agv_id)
+             if table.native is not None and engine.selected() == "native" else None)
+    conflicts = [] if first == -1 else find_conflicts(wmap, table, planned.nodes,
+                                                      planned.lanes, agv_id)
+    if first is not None and first >= 0 and not conflicts:
+        conflicts = [f"the compiled check found a conflict of window {first} that the "
+                     "Python check does not (please report this)"]
     if conflicts:
         who = ("the paper's rules produced" if request.algorithm == "paper"
                else "the planner produced")
@@ -112,7 +139,7 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
             f"{who} a route that fails validation and was not committed: "
             + "; ".join(conflicts)
         )
-    return PlannedRoute(route, nodes, lanes)
+    return planned
 
 
 def _reachable(

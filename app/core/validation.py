@@ -2,7 +2,9 @@
 
 The planner's own output passes through here before every commit: a route that would
 collide is refused, whichever algorithm produced it. `conflicting` finds them (a batch
-asks it who is in an agent's way); `find_conflicts` says them in words.
+asks it who is in an agent's way); `find_conflicts` says them in words. With the compiled
+engine, its twin (`WindowArrays.first_conflict_of`) checks first and this walk only words
+what it finds.
 """
 
 from __future__ import annotations
@@ -42,19 +44,9 @@ def find_conflicts(
     lanes: list[LaneWindow],
     holder: str,
     limit: int = 5,
-    compiled: bool = False,
 ) -> list[str]:
     """Plain-words descriptions of the conflicts (at most `limit`) of these windows with
-    every window of another holder. `compiled`: ask the engine's twin of `conflicting`
-    first (GIL released); only windows it finds a conflict for are walked here, to be
-    worded (and if it found one this walk does not, that is said too: refused)."""
-    if compiled and table.native is not None:
-        first = table.native.first_conflict(nodes, lanes, holder)
-        if first < 0:
-            return []
-        words = find_conflicts(wmap, table, nodes, lanes, holder, limit)
-        return words or [f"the compiled check found a conflict of window {first} that the "
-                         "Python check does not (please report this)"]
+    every window of another holder."""
     found: list[str] = []
     for mine, other, rule in conflicting(table, nodes, lanes, holder):
         if isinstance(mine, NodeWindow) and isinstance(other, NodeWindow):
