@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 from app.core.conflicts import TIME_EPS
 from app.core.errors import InvalidProfile
@@ -154,16 +155,14 @@ class ExecutionModel:
         arcs: list[Arc] = []
         departures: list[float] = []
         if not self.confirmed:
+            # The arc each step was reached by, as the search said (else looked up by its
+            # ends), and the departure onto it.
             all_arcs = wmap.arcs
-            for i in range(len(steps) - 1):
-                step, nxt = steps[i], steps[i + 1]
-                # The arc it ran on, as the search said (else looked up by its ends).
-                arc = all_arcs[nxt.arc_in] if nxt.arc_in is not None else \
-                    wmap.arc_between(step.node, nxt.node)
-                assert arc is not None and arc.tail == step.node and arc.head == nxt.node
-                assert step.dtime is not None
-                arcs.append(arc)
-                departures.append(step.dtime)
+            arcs = [all_arcs[nxt.arc_in] if nxt.arc_in is not None
+                    else _arc(wmap, step.node, nxt.node)
+                    for step, nxt in pairwise(steps)]
+            departures = [step.dtime for step in steps[:-1]]  # type: ignore[misc]
+            assert None not in departures, "a route leaves every step but its last"
         return WindowColumns(route.agv_id, steps,
                              self.spans(wmap, steps, route.start_window_begin), arcs,
                              departures, lane_class)
@@ -171,20 +170,26 @@ class ExecutionModel:
     def spans_of(self, wmap: WarehouseMap, steps: Sequence[Step], stops: Sequence[bool],
                  atimes: Sequence[float], dtimes: Sequence[float], held_from: float
                  ) -> list[tuple[float, float]]:
-        out: list[tuple[float, float]] = []
-        c = self.profile.clearance
         last = len(steps) - 1
+        if not self.confirmed:  # [atime − c, dtime + c]: from held_from, the goal's no end
+            c = self.profile.clearance
+            out = [(atimes[k] - c, dtimes[k] + c) for k in range(len(steps))]
+            out[0] = (held_from, out[0][1])
+            out[last] = (out[last][0], INF)
+            return out
+        out = []
         for k in range(len(steps)):
-            if self.confirmed:
-                start = held_from if k == 0 else self.commit_time(wmap, steps, stops,
-                                                                  atimes, dtimes, k)
-                m = self.pass_step(wmap, steps, k)
-                end = INF if m is None else atimes[m]
-            else:
-                start = held_from if k == 0 else atimes[k] - c
-                end = INF if k == last else dtimes[k] + c
-            out.append((start, end))
+            start = held_from if k == 0 else self.commit_time(wmap, steps, stops, atimes,
+                                                              dtimes, k)
+            m = self.pass_step(wmap, steps, k)
+            out.append((start, INF if m is None else atimes[m]))
         return out
+
+
+def _arc(wmap: WarehouseMap, tail: int, head: int) -> Arc:
+    arc = wmap.arc_between(tail, head)
+    assert arc is not None, "consecutive steps of a route are joined by an arc"
+    return arc
 
 
 @dataclass(frozen=True, slots=True)
