@@ -16,12 +16,15 @@
                 runs, the compiled one (native/, native_arrays) or sipp.py
     batches     batch.plan_batch (a wave of requests planned together on a scratch table,
                 the order changed priority-based-search style; Fleet.plan_batch commits)
-    checking    validation.find_conflicts (a route's windows against the table, in words)
+    checking    validation.find_conflicts (a route's windows against the table, in words;
+                with the compiled engine its twin, native_arrays.WindowArrays
+                .first_conflict_of, checks first)
     routes      route.Route, route.Step, route.PlanStats
     execution   execution.ExecutionModel (the windows a route holds, timetable or
-                confirmed; re-timing one route, back-filling the past),
-                dispatch.Dispatcher (passing order, release, holds pending or active,
-                propagation)
+                confirmed, as objects or columns; re-timing one route, back-filling the
+                past),
+                dispatch.Dispatcher (passing order, release — remembered per route until
+                what it read changes —, holds pending or active, propagation)
     state       fleet.Fleet (one map: plan+commit under its own lock, snapshots for
                 readers), registry.MapRegistry, events.EventLog
     durability  journal (what each change records, the Store protocol, map specs),
