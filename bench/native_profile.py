@@ -35,20 +35,8 @@ import sys
 import tempfile
 import threading
 
-from common import (
-    HEADINGS,
-    PLAN_ERRORS,
-    PROFILE_S6,
-    Background,
-    cells_to_map,
-    commit_background,
-    need_map,
-    new_fleet,
-    parking_cells,
-    read_cells,
-    tiled_rows,
-)
-from scale_bench import BASE, SPACING
+from common import HEADINGS, PLAN_ERRORS, PROFILE_S6, Background, commit_background, new_fleet
+from scale_bench import SPACING, draw_cells, scale_map
 
 
 def main() -> None:
@@ -61,13 +49,9 @@ def main() -> None:
     perf = shutil.which("perf")
     if perf is None:
         sys.exit("perf not found: apt-get install linux-perf")
-    wmap = cells_to_map(tiled_rows(read_cells(need_map(BASE)), 2, 2))
+    wmap = scale_map()
     rng = random.Random(args.seed)
-    park = parking_cells(wmap)
-    rng.shuffle(park)
-    pool, parking = park[:200], park[200:]
-    taken = set(park)
-    starts = [n for n in wmap.node_ids if n not in taken]
+    pool, parking, starts = draw_cells(wmap, rng)
     fleet = new_fleet("profile", wmap, PROFILE_S6)
     bg = Background()
     commit_background(fleet, args.agvs, rng, starts, parking, spacing=SPACING, stats=bg)

@@ -28,6 +28,7 @@ from common import (
     PLAN_ERRORS,
     PROFILE_S6,
     Background,
+    WarehouseMap,
     cells_to_map,
     commit_background,
     engine_option,
@@ -51,18 +52,28 @@ TARGET_WARM_P50_MS = 10.0
 TARGET_RSS_MIB = 1024.0
 
 
+def scale_map() -> WarehouseMap:
+    """The 39k-cell map: warehouse-10-20-10-2-2 tiled 2 × 2."""
+    return cells_to_map(tiled_rows(read_cells(need_map(BASE)), 2, 2))
+
+
+def draw_cells(wmap: WarehouseMap, rng: random.Random) -> tuple[list[int], list[int], list[int]]:
+    """The scene's cells: 200 stations and the AGVs' own parking cells (open floor, drawn
+    in the rng's order), and the start cells (every other cell)."""
+    park = parking_cells(wmap)
+    rng.shuffle(park)
+    taken = set(park)
+    return park[:200], park[200:], [n for n in wmap.node_ids if n not in taken]
+
+
 def run(levels: list[int], queries: int, seed: int = 11) -> dict[str, Any]:
     rss0 = rss_mib()
     t0 = time.perf_counter()
-    wmap = cells_to_map(tiled_rows(read_cells(need_map(BASE)), 2, 2))
+    wmap = scale_map()
     build_s = time.perf_counter() - t0
     rss_map = rss_mib()
     rng = random.Random(seed)
-    park = parking_cells(wmap)
-    rng.shuffle(park)
-    pool, parking = park[:200], park[200:]
-    taken = set(park)
-    starts = [n for n in wmap.node_ids if n not in taken]
+    pool, parking, starts = draw_cells(wmap, rng)
     fleet = new_fleet("scale", wmap, PROFILE_S6)  # the default HeuristicCache (256 MiB)
     bg = Background()
     out_levels = []
