@@ -10,7 +10,9 @@ endif()
 
 find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
 
 pybind11_add_module(_engine MODULE bindings.cpp exact.cpp sipp.cpp table.cpp)
 target_compile_options(_engine PRIVATE -Wall -Wextra)
+target_link_libraries(_engine PRIVATE Threads::Threads)
 install(TARGETS _engine DESTINATION app/core)

@@ -195,8 +195,13 @@ PYBIND11_MODULE(_engine, m) {
         })
         .def("safe_intervals", [](const WindowTable& t, int32_t node, int32_t exclude) {
             SafeIntervals s;
-            std::shared_lock<std::shared_mutex> reading(t.mutex());
-            t.safe_intervals(node, exclude, s);
+            {
+                // Wait for the lock without the GIL: a change that holds the lock may be
+                // waiting to take the GIL back.
+                py::gil_scoped_release release;
+                std::shared_lock<std::shared_mutex> reading(t.mutex());
+                t.safe_intervals(node, exclude, s);
+            }
             return py::make_tuple(s.los, s.his);
         });
 

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <future>
 #include <utility>
 
 namespace agv {
@@ -11,6 +12,7 @@ namespace agv {
 namespace {
 
 constexpr uint16_t COUNT_UNREACHABLE = 65535;  // heuristics.COUNT_UNREACHABLE
+constexpr int32_t PARALLEL_COUNTS_FROM = 20000;  // arcs
 
 struct Edge {
     int32_t from;
@@ -206,6 +208,12 @@ ExactTables exact_tables(const MapArrays& m, int32_t target) {
     }
     std::vector<int32_t> stopped_there;
     for (int32_t a : into) stopped_there.push_back(2 * n + a);
+    // Fewest stops and turns (R_b per run) in a second thread on large maps, beside the
+    // time graph's Dijkstra: it is a fifth of a table's time on the 39k-cell map (21 → 17
+    // ms with it left out), and a thread costs more than a small map's whole table.
+    auto count_runs = [&] { return bucket_dijkstra(m.count_off, m.count_from, m.count_cost, into); };
+    std::future<std::vector<double>> counted;
+    if (n >= PARALLEL_COUNTS_FROM) counted = std::async(std::launch::async, count_runs);
     const std::vector<double> dist = dijkstra(m.time_off, m.time_from, m.time_cost,
                                               stopped_there);
     ExactTables t;
@@ -220,8 +228,8 @@ ExactTables exact_tables(const MapArrays& m, int32_t target) {
             if (moving < t.passing[a]) t.passing[a] = moving;
         }
     }
-    // Fewest stops and turns: R_b per run, then Z_b the best stop-and-leave move.
-    const std::vector<double> runs = bucket_dijkstra(m.count_off, m.count_from, m.count_cost, into);
+    // Z_b: the best stop-and-leave move after R_b.
+    const std::vector<double> runs = counted.valid() ? counted.get() : count_runs();
     std::vector<double> stopped(arcs, INF);
     size_t move = 0;  // index of (b, c) in stop_turns: arcs in order, then out_arcs(head b)
     for (size_t b = 0; b < arcs; ++b) {

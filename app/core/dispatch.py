@@ -220,7 +220,12 @@ class Dispatcher:
     def _remember(self, route: Route, nodes: list[int], lanes: list[int]) -> None:
         """Note what this release read (release_all runs after every change, over every
         route: one whose reads did not change is skipped, at the cost of a version check
-        per step it walked)."""
+        per step it walked). Not while there are closures: what a lane part keeps a
+        route waiting for is read outside the table (a confirmed map's route has no lane
+        window there), so no version would tell when the part is gone."""
+        if self.closures:
+            self._released.pop(route.agv_id, None)
+            return
         # Every node and lane read held a window then: each has a version.
         node_version, lane_version = self.table.node_version, self.table.lane_version
         self._released[route.agv_id] = _Released(
@@ -233,7 +238,8 @@ class Dispatcher:
         """Whether releasing the route again would read exactly what its last release read
         (and so change nothing): the same route, steps, windows, progress and clock, and
         no window added, removed or changed at the nodes and lanes its walk looked at.
-        Closures are read outside the table: while there are any, every release walks."""
+        Closures are read outside the table: while there are any, every release walks
+        (and none is remembered, `_remember`)."""
         seen = self._released.get(route.agv_id)
         if seen is None or self.closures or not (
                 seen.route is route and seen.steps is route.steps

@@ -3,8 +3,9 @@ traversals of routes committed after it."""
 
 from __future__ import annotations
 
-from app.core import grid_map
-from tests.support.core_helpers import fleet
+from app.core import Fleet, grid_map
+from app.core.execution import ExecutionModel
+from tests.support.core_helpers import CACHE, PAPER_PROFILE, fleet
 
 
 def test_a_route_committed_later_passes_a_lane_before_its_closure_starts() -> None:
@@ -20,3 +21,21 @@ def test_a_route_committed_later_passes_a_lane_before_its_closure_starts() -> No
     after = fl.route("A")
     assert after.steps[3].atime < 50.0  # not pushed behind the closure
     assert after.waiting_for == []
+
+
+def test_reopening_a_lane_releases_the_route_that_waited_for_it() -> None:
+    """Confirmed maps hold no lane windows, so what a lane closure keeps a route waiting
+    for is read outside the table: once the lane reopens, the route's release must be
+    walked again, not answered from what the dispatcher remembered of an earlier walk."""
+    fl = Fleet("t", grid_map(1, 10), PAPER_PROFILE, CACHE,
+               execution=ExecutionModel.build("confirmed", PAPER_PROFILE))
+    fl.plan("A", 1, 10, 0.0, "E")
+    fl.report("A", 1, 1.25)
+    closure = fl.add_closure([], [(4, 5)], 2.0, 3.0, "briefly")
+    fl.report("A", 2, 2.25)
+    waiting = fl.route("A")
+    assert waiting.released_until == 3
+    assert [w.closure_id for w in waiting.waiting_for] == [closure.id]
+    fl.remove_closure(closure.id)
+    reopened = fl.route("A")
+    assert reopened.released_until == 4 and reopened.waiting_for == []
