@@ -354,7 +354,8 @@ class Fleet(FleetClosures):
             record = route_record(planned.route)  # as planned: commit may re-time it
             self._commit(planned)
             self._record("route.commit", agv=planned.route.agv_id, route=record)
-        return planned.route.snapshot()
+            return planned.route.snapshot()
+        return planned.route  # a dry run's route is nobody else's: no copy needed
 
     def _route_of(self, agv_id: str) -> Route:
         route = self.routes.get(agv_id)
