@@ -29,17 +29,25 @@ from pydantic import BaseModel
 from app.schemas import (
     AgvList,
     AgvPublic,
+    ClockPublic,
+    ClosureCreate,
+    ClosureList,
+    ClosurePublic,
     HealthPublic,
     MapCreate,
     MapList,
     MapPublic,
+    OrderPublic,
     Problem,
     ProgressPublic,
     ReadyPublic,
     ReservationList,
     ReservationPublic,
+    RouteBatchCreate,
+    RouteBatchPublic,
     RouteList,
     RoutePublic,
+    VehicleCreate,
 )
 
 __all__ = [
@@ -152,16 +160,41 @@ def _get_map(map_id: str, geometry: bool) -> _Call:
 
 def _plan_route(map_id: str, agv_id: str, start: NodeId, goal: NodeId,
                 start_time: float | None, start_heading: Heading | _Unset | None,
-                algorithm: str, heuristic: str, dry_run: bool) -> _Call:
+                algorithm: str, heuristic: str, dry_run: bool, replan: bool = False,
+                vehicle: VehicleCreate | Mapping[str, Any] | None = None) -> _Call:
     body: dict[str, Any] = {"agv_id": agv_id, "start": start, "goal": goal,
                             "algorithm": algorithm, "heuristic": heuristic,
                             "dry_run": dry_run}
+    if replan:
+        body["replan"] = True
+    if vehicle is not None:
+        body["vehicle"] = _body(vehicle)
     if start_time is not None:
         body["start_time"] = start_time
     if not isinstance(start_heading, _Unset):
         body["start_heading"] = start_heading
     return _Call("POST", f"/v1/maps/{_seg(map_id)}/routes", body=body,
                  ok=(200,) if dry_run else (201,))
+
+
+def _body(body: BaseModel | Mapping[str, Any]) -> dict[str, Any]:
+    return (body.model_dump(mode="json", by_alias=True, exclude_unset=True)
+            if isinstance(body, BaseModel) else dict(body))
+
+
+def _plan_batch(map_id: str, body: RouteBatchCreate | Mapping[str, Any]) -> _Call:
+    data = _body(body)
+    return _Call("POST", f"/v1/maps/{_seg(map_id)}/route-batches", body=data,
+                 ok=(200,) if data.get("dry_run") else (201,))
+
+
+def _closure(map_id: str, closure_id: str | None = None, method: str = "GET",
+             body: ClosureCreate | Mapping[str, Any] | None = None) -> _Call:
+    path = f"/v1/maps/{_seg(map_id)}/closures"
+    if closure_id is not None:
+        path += f"/{_seg(closure_id)}"
+    ok = {"GET": (200,), "POST": (201,), "DELETE": (204,)}[method]
+    return _Call(method, path, body=None if body is None else _body(body), ok=ok)
 
 
 def _reservations(map_id: str, node: NodeId | None, agv_id: str | None,
@@ -184,10 +217,30 @@ def _progress(map_id: str, agv_id: str, node: NodeId | None, time: float | None)
     return _Call("POST", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}/progress", body=body)
 
 
+def _delay(map_id: str, agv_id: str, until: float | None, node: NodeId | None) -> _Call:
+    body: dict[str, Any] = {"until": until}  # null is meant: a breakdown
+    if node is not None:
+        body["node"] = node
+    return _Call("POST", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}/delay", body=body)
+
+
+def _clock(map_id: str, time: float | None = None) -> _Call:
+    path = f"/v1/maps/{_seg(map_id)}/clock"
+    return _Call("GET", path) if time is None else _Call("POST", path, body={"time": time})
+
+
+def _order(map_id: str, agv_id: str, after_update: int | None) -> _Call:
+    return _Call("GET", f"/v1/maps/{_seg(map_id)}/routes/{_seg(agv_id)}/order",
+                 params=_drop_none({"after_update": after_update}) or None, ok=(200, 204))
+
+
 def _idle(map_id: str, agv_id: str, node: NodeId, heading: Heading | None,
-          since: float | None) -> _Call:
-    return _Call("PUT", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
-                 body={"node": node, "heading": heading, "since": since})
+          since: float | None, vehicle: VehicleCreate | Mapping[str, Any] | None = None
+          ) -> _Call:
+    body: dict[str, Any] = {"node": node, "heading": heading, "since": since}
+    if vehicle is not None:
+        body["vehicle"] = _body(vehicle)
+    return _Call("PUT", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}", body=body)
 
 
 def _events(map_id: str, last_event_id: int | None) -> tuple[str, dict[str, str]]:
@@ -291,12 +344,32 @@ class AgvClient:
                    start_heading: Heading | _Unset | None = UNSET,
                    algorithm: Literal["sipp", "paper"] = "sipp",
                    heuristic: Literal["exact", "paper", "manhattan", "euclidean"] = "exact",
-                   dry_run: bool = False) -> RoutePublic:
+                   dry_run: bool = False, replan: bool = False,
+                   vehicle: VehicleCreate | Mapping[str, Any] | None = None) -> RoutePublic:
         return self._get(_plan_route(map_id, agv_id, start, goal, start_time, start_heading,
-                                     algorithm, heuristic, dry_run), RoutePublic)
+                                     algorithm, heuristic, dry_run, replan, vehicle),
+                         RoutePublic)
+
+    def plan_route_batch(self, map_id: str, body: RouteBatchCreate | Mapping[str, Any]
+                         ) -> RouteBatchPublic:
+        """All the batch's routes or none (`dry_run` in the body: plan only)."""
+        return self._get(_plan_batch(map_id, body), RouteBatchPublic)
 
     def list_routes(self, map_id: str) -> list[RoutePublic]:
         return self._get(_Call("GET", f"/v1/maps/{_seg(map_id)}/routes"), RouteList).items
+
+    def create_closure(self, map_id: str, body: ClosureCreate | Mapping[str, Any]
+                       ) -> ClosurePublic:
+        return self._get(_closure(map_id, method="POST", body=body), ClosurePublic)
+
+    def list_closures(self, map_id: str) -> list[ClosurePublic]:
+        return self._get(_closure(map_id), ClosureList).items
+
+    def get_closure(self, map_id: str, closure_id: str) -> ClosurePublic:
+        return self._get(_closure(map_id, closure_id), ClosurePublic)
+
+    def delete_closure(self, map_id: str, closure_id: str) -> None:
+        self._send(_closure(map_id, closure_id, "DELETE"))
 
     def get_route(self, map_id: str, agv_id: str) -> RoutePublic:
         return self._get(_Call("GET", f"/v1/maps/{_seg(map_id)}/routes/{_seg(agv_id)}"),
@@ -333,9 +406,9 @@ class AgvClient:
                          AgvPublic)
 
     def set_agv_idle(self, map_id: str, agv_id: str, node: NodeId,
-                     heading: Heading | None = None, since: float | None = None
-                     ) -> AgvPublic:
-        return self._get(_idle(map_id, agv_id, node, heading, since), AgvPublic)
+                     heading: Heading | None = None, since: float | None = None,
+                     vehicle: VehicleCreate | Mapping[str, Any] | None = None) -> AgvPublic:
+        return self._get(_idle(map_id, agv_id, node, heading, since, vehicle), AgvPublic)
 
     def remove_agv(self, map_id: str, agv_id: str) -> None:
         self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
@@ -344,6 +417,25 @@ class AgvClient:
     def report_progress(self, map_id: str, agv_id: str, node: NodeId | None = None,
                         time: float | None = None) -> ProgressPublic:
         return self._get(_progress(map_id, agv_id, node, time), ProgressPublic)
+
+    def report_delay(self, map_id: str, agv_id: str, until: float | None,
+                     node: NodeId | None = None) -> ProgressPublic:
+        """The AGV cannot leave before `until` (None: it broke down)."""
+        return self._get(_delay(map_id, agv_id, until, node), ProgressPublic)
+
+    def get_clock(self, map_id: str) -> ClockPublic:
+        return self._get(_clock(map_id), ClockPublic)
+
+    def advance_clock(self, map_id: str, time: float) -> ClockPublic:
+        return self._get(_clock(map_id, time), ClockPublic)
+
+    def get_route_order(self, map_id: str, agv_id: str, after_update: int | None = None
+                        ) -> OrderPublic | None:
+        """The route as a VDA 5050 order (update 0), or update N + 1 after `after_update`
+        N; None when nothing was released since."""
+        response = self._send(_order(map_id, agv_id, after_update))
+        return None if response.status_code == 204 else \
+            OrderPublic.model_validate_json(response.content)
 
     def stream_events(self, map_id: str, last_event_id: int | None = None,
                       timeout: float | None = None) -> Iterator[ServerEvent]:
@@ -412,14 +504,35 @@ class AsyncAgvClient:
                          algorithm: Literal["sipp", "paper"] = "sipp",
                          heuristic: Literal["exact", "paper", "manhattan",
                                             "euclidean"] = "exact",
-                         dry_run: bool = False) -> RoutePublic:
+                         dry_run: bool = False, replan: bool = False,
+                         vehicle: VehicleCreate | Mapping[str, Any] | None = None
+                         ) -> RoutePublic:
         return await self._get(_plan_route(map_id, agv_id, start, goal, start_time,
-                                           start_heading, algorithm, heuristic, dry_run),
+                                           start_heading, algorithm, heuristic, dry_run,
+                                           replan, vehicle),
                                RoutePublic)
+
+    async def plan_route_batch(self, map_id: str,
+                               body: RouteBatchCreate | Mapping[str, Any]
+                               ) -> RouteBatchPublic:
+        return await self._get(_plan_batch(map_id, body), RouteBatchPublic)
 
     async def list_routes(self, map_id: str) -> list[RoutePublic]:
         return (await self._get(_Call("GET", f"/v1/maps/{_seg(map_id)}/routes"),
                                 RouteList)).items
+
+    async def create_closure(self, map_id: str, body: ClosureCreate | Mapping[str, Any]
+                             ) -> ClosurePublic:
+        return await self._get(_closure(map_id, method="POST", body=body), ClosurePublic)
+
+    async def list_closures(self, map_id: str) -> list[ClosurePublic]:
+        return (await self._get(_closure(map_id), ClosureList)).items
+
+    async def get_closure(self, map_id: str, closure_id: str) -> ClosurePublic:
+        return await self._get(_closure(map_id, closure_id), ClosurePublic)
+
+    async def delete_closure(self, map_id: str, closure_id: str) -> None:
+        await self._send(_closure(map_id, closure_id, "DELETE"))
 
     async def get_route(self, map_id: str, agv_id: str) -> RoutePublic:
         return await self._get(
@@ -457,9 +570,11 @@ class AsyncAgvClient:
             _Call("GET", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}"), AgvPublic)
 
     async def set_agv_idle(self, map_id: str, agv_id: str, node: NodeId,
-                           heading: Heading | None = None, since: float | None = None
+                           heading: Heading | None = None, since: float | None = None,
+                           vehicle: VehicleCreate | Mapping[str, Any] | None = None
                            ) -> AgvPublic:
-        return await self._get(_idle(map_id, agv_id, node, heading, since), AgvPublic)
+        return await self._get(_idle(map_id, agv_id, node, heading, since, vehicle),
+                               AgvPublic)
 
     async def remove_agv(self, map_id: str, agv_id: str) -> None:
         await self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
@@ -468,6 +583,22 @@ class AsyncAgvClient:
     async def report_progress(self, map_id: str, agv_id: str, node: NodeId | None = None,
                               time: float | None = None) -> ProgressPublic:
         return await self._get(_progress(map_id, agv_id, node, time), ProgressPublic)
+
+    async def report_delay(self, map_id: str, agv_id: str, until: float | None,
+                           node: NodeId | None = None) -> ProgressPublic:
+        return await self._get(_delay(map_id, agv_id, until, node), ProgressPublic)
+
+    async def get_clock(self, map_id: str) -> ClockPublic:
+        return await self._get(_clock(map_id), ClockPublic)
+
+    async def advance_clock(self, map_id: str, time: float) -> ClockPublic:
+        return await self._get(_clock(map_id, time), ClockPublic)
+
+    async def get_route_order(self, map_id: str, agv_id: str,
+                              after_update: int | None = None) -> OrderPublic | None:
+        response = await self._send(_order(map_id, agv_id, after_update))
+        return None if response.status_code == 204 else \
+            OrderPublic.model_validate_json(response.content)
 
     async def stream_events(self, map_id: str, last_event_id: int | None = None,
                             timeout: float | None = None) -> AsyncIterator[ServerEvent]:

@@ -4,13 +4,14 @@ one method per operation, typed results, ApiError carrying the problem+json."""
 from __future__ import annotations
 
 import asyncio
+import json
 
 import httpx
 import pytest
 from fastapi.testclient import TestClient
 
 from app.client import AgvClient, ApiError, AsyncAgvClient
-from app.schemas import MapCreate, RoutePublic
+from app.schemas import ClosureCreate, MapCreate, RouteBatchCreate, RoutePublic, VehicleCreate
 from tests.support.apps import make_app
 
 
@@ -32,15 +33,42 @@ def test_sync_client_covers_the_operations() -> None:
         hold = agv.create_hold("c", "crew", 16, 0.0, 9.0)
         assert agv.get_reservation("c", hold.id) == hold
         agv.delete_hold("c", hold.id)
+        order = agv.get_route_order("c", "A")
+        assert order is not None and order.orderUpdateId == 0
+        assert order.nodes[0].nodeId == "1" and order.nodes[-1].nodeId == "4"
+        delayed = agv.report_delay("c", "A", until=5.0, node=1)
+        assert delayed.agv_id == "A"
         progress = agv.report_progress("c", "A", node=3)
         assert progress.node == 3 and progress.released >= 2
         assert agv.report_progress("c", "A", time=100.0).time == 100.0
+        assert agv.get_clock("c").time == 100.0
+        assert agv.advance_clock("c", 150.0).time == 150.0
+        assert agv.get_route_order("c", "A", after_update=0) is None  # nothing new
         idle = agv.set_agv_idle("c", "I", 9, heading="N", since=1.0)
         assert idle.state == "idle" and agv.get_agv("c", "I") == idle
+        slow = agv.set_agv_idle("c", "T", 5, vehicle=VehicleCreate(speed=0.5))
+        assert slow.state == "idle"
+        tugger = agv.plan_route("c", "T", 5, 8, start_time=300.0, dry_run=True)
+        agv.remove_agv("c", "T")
+        assert tugger.arrival_time > agv.plan_route("c", "U", 5, 8, start_time=300.0,
+                                                    dry_run=True).arrival_time
         assert {a.agv_id for a in agv.list_agvs("c")} == {"A", "I"}
         agv.remove_agv("c", "I")
         agv.release_route("c", "A")
         assert agv.list_routes("c") == []
+        # A batch (dry run, then committed) and a lane closure round trip.
+        wave = {"requests": [{"agv_id": "P", "start": 1, "goal": 4, "start_time": 200.0},
+                             {"agv_id": "Q", "start": 4, "goal": 1, "start_time": 200.0}]}
+        planned = agv.plan_route_batch("c", {**wave, "dry_run": True})
+        assert [r.agv_id for r in planned.items] == ["P", "Q"] and agv.list_routes("c") == []
+        batch = agv.plan_route_batch("c", RouteBatchCreate.model_validate(wave))
+        assert batch.stats.planned == 2 and {r.agv_id for r in agv.list_routes("c")} == {"P", "Q"}
+        closure = agv.create_closure("c", ClosureCreate.model_validate(
+            {"lanes": [[13, 14]], "start": 500.0, "end": 600.0, "reason": "spill"}))
+        assert closure.lanes == [[13, 14]] and closure.end == 600.0
+        assert agv.list_closures("c") == [agv.get_closure("c", closure.id)]
+        agv.delete_closure("c", closure.id)
+        assert agv.list_closures("c") == []
         agv.delete_map("c")
         with pytest.raises(ApiError) as caught:
             agv.get_map("c")
@@ -96,11 +124,24 @@ def test_async_client() -> None:
             assert await agv.get_reservation("a", windows[0].id) == windows[0]
             hold = await agv.create_hold("a", "crew", 4, 0.0, None)
             await agv.delete_hold("a", hold.id)
+            assert (await agv.get_route_order("a", "A")) is not None
+            assert (await agv.report_delay("a", "A", until=3.0)).agv_id == "A"
             assert (await agv.report_progress("a", "A", node=2)).released >= 1
+            assert (await agv.advance_clock("a", 60.0)).time == 60.0
+            assert (await agv.get_clock("a")).time == 60.0
             idle = await agv.set_agv_idle("a", "I", 3)
             assert await agv.get_agv("a", "I") == idle and len(await agv.list_agvs("a")) == 2
             await agv.remove_agv("a", "I")
             await agv.release_route("a", "A")
+            batch = await agv.plan_route_batch("a", {"requests": [
+                {"agv_id": "B", "start": 1, "goal": 2, "start_time": 50.0}]})
+            assert [r.agv_id for r in batch.items] == ["B"]
+            closure = await agv.create_closure("a", {"nodes": [4], "start": 90.0,
+                                                     "end": 95.0})
+            assert (await agv.get_closure("a", closure.id)).nodes == [4]
+            assert await agv.list_closures("a") == [closure]
+            await agv.delete_closure("a", closure.id)
+            await agv.release_route("a", "B")
             with pytest.raises(ApiError) as caught:
                 await agv.plan_route("a", "X", 1, 9)
             assert caught.value.kind == "unknown-node"
@@ -108,3 +149,26 @@ def test_async_client() -> None:
             await agv.aclose()
 
     asyncio.run(main())
+
+
+def test_options_go_into_the_request_body() -> None:
+    """`replan`, and a vehicle profile of the AGV's own, reach the API as its schema
+    names them (only when given)."""
+    sent: list[dict[str, object]] = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        sent.append(json.loads(request.content))
+        return httpx.Response(500, json={"type": "about:blank", "title": "stop",
+                                         "status": 500})
+
+    http = httpx.Client(transport=httpx.MockTransport(handler), base_url="http://x")
+    agv = AgvClient(http=http)
+    tugger = {"speed": 0.5, "clearance": 0.5}
+    for call in (lambda: agv.plan_route("m", "A", 1, 2, replan=True, vehicle=tugger),
+                 lambda: agv.plan_route("m", "A", 1, 2),
+                 lambda: agv.set_agv_idle("m", "A", 3, vehicle=tugger)):
+        with pytest.raises(ApiError):
+            call()
+    assert sent[0]["replan"] is True and sent[0]["vehicle"] == tugger
+    assert "replan" not in sent[1] and "vehicle" not in sent[1]
+    assert sent[2]["vehicle"] == tugger
