@@ -355,18 +355,23 @@ def sec_profile(r: dict[str, Any]) -> str:
     ])
 
 
+def _rates_table(first: str, unit: str, d: dict[str, Any], keys: tuple[str, ...]) -> str:
+    """Rates per key (median, min, max over the rounds) of a benchmark's `median`/`rates`."""
+    rows = [[k, f(d["median"][k], 0), f(min(d["rates"][k]), 0), f(max(d["rates"][k]), 0)]
+            for k in keys]
+    return table([first, f"{unit}, median", "min", "max"], rows)
+
+
 def sec_durability(r: dict[str, Any]) -> str:
     d = r["data"]
     med = d["median"]
-    rows = [[mode, f(med[mode], 0), f(min(d["rates"][mode]), 0), f(max(d["rates"][mode]), 0)]
-            for mode in ("off", "on")]
     return "\n".join([
         "### Issue 14, durability: commits per second, state on disk vs in memory\n",
         f"`{r['command']}` ({r['seconds']:.0f} s): the whole API in process (TestClient) on the "
         "8×8 demo map, each commit a `POST …/routes` then its `DELETE` (both journaled: one "
         f"SQLite transaction each, WAL, synchronous=FULL); {d['rounds']} rounds of "
         f"{d['commits']} commits per mode, the modes alternating.\n",
-        table(["AGV_STATE_PATH", "commits/s, median", "min", "max"], rows),
+        _rates_table("AGV_STATE_PATH", "commits/s", d, ("off", "on")),
         f"\n- on / off: **{f(d['ratio'])}** (goal ≥ 0.8: {'met' if d['ratio_ok'] else 'missed'}); "
         f"on: **{f(med['on'], 0)} commits/s** (goal ≥ 200: "
         f"{'met' if d['rate_ok'] else 'missed'})",
@@ -375,15 +380,12 @@ def sec_durability(r: dict[str, Any]) -> str:
 
 def sec_parallel(r: dict[str, Any]) -> str:
     d = r["data"]
-    med = d["median"]
-    rows = [[k, f(med[k], 0), f(min(d["rates"][k]), 0), f(max(d["rates"][k]), 0)]
-            for k in ("1", "2")]
     return "\n".join([
         "### Issue 12, two clients on one busy map\n",
         f"`{r['command']}` ({r['seconds']:.0f} s): warehouse-10-20-10-2-1 with {d['agvs']} AGVs "
         f"committed (engine {d['engine']}), dry-run route requests from one thread and from "
         f"two at once, {d['rounds']} rounds of {d['seconds']:g} s each, alternating.\n",
-        table(["clients", "requests/s, median", "min", "max"], rows),
+        _rates_table("clients", "requests/s", d, ("1", "2")),
         f"\n- two / one: **{f(d['ratio'])}** (goal ≥ {d['target']}: "
         f"{'met' if d['ok'] else 'missed'})",
     ])
