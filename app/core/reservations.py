@@ -211,10 +211,7 @@ class ReservationTable:
                 _place(lanes, window)
             _insert(lanes, window)
             longest = self._lane_longest.get(lane, 0.0)
-            if window.end - window.start > longest:
-                self._lane_longest[lane] = window.end - window.start
-            elif lane not in self._lane_longest:
-                self._lane_longest[lane] = longest
+            self._lane_longest[lane] = max(longest, window.end - window.start)
             if self.native is not None:
                 self.native.add_lane(window)
 
