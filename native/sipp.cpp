@@ -160,7 +160,7 @@ public:
           states_(buffers_.states), state_index_(buffers_.state_index), runs_(buffers_.runs),
           pool_(buffers_.pool), heap_(buffers_.heap), safe_(buffers_.safe),
           entered_(buffers_.entered) {
-        buffers_.clear();
+        // The buffers come cleared (the last search's destructor did it): sized here.
         safe_.reset(static_cast<size_t>(map.node_count));
         entered_.reset(2 * static_cast<size_t>(map.arc_count));
     }
