@@ -137,20 +137,16 @@ class ExecutionModel:
         dtimes = [INF if s.dtime is None else s.dtime for s in steps]
         return self.spans_of(wmap, steps, stops, atimes, dtimes, held_from)
 
-    def windows(self, wmap: WarehouseMap, route: Route, lane_class: int = 1
-                ) -> tuple[list[NodeWindow], list[LaneWindow]]:
-        """The windows a route holds in this mode, without ids (the table gives them ids
-        when they are committed): timetable, node windows [atime − c, dtime + c] (the
-        start's from where the AGV's previous window there began, or the start time
-        itself; the goal's with no end) and lane windows [dtime(u), atime(v)]; confirmed,
-        node windows [commit, confirm] only. A lane window's direction is the arc's times
-        the vehicle's `lane_class` (mixed fleets: only the same class may follow)."""
-        return self.columns(wmap, route, lane_class).objects()
-
     def columns(self, wmap: WarehouseMap, route: Route, lane_class: int = 1
                 ) -> WindowColumns:
-        """The same windows as columns (what the compiled check reads; `objects` makes
-        the windows themselves, which only a commit, or a conflict to word, needs)."""
+        """The windows a route holds in this mode, as columns (what the compiled check
+        reads; `objects` makes the windows themselves, without ids — the table gives them
+        ids when they are committed —, which only a commit, or a conflict to word,
+        needs): timetable, node windows [atime − c, dtime + c] (the start's from where the
+        AGV's previous window there began, or the start time itself; the goal's with no
+        end) and lane windows [dtime(u), atime(v)]; confirmed, node windows [commit,
+        confirm] only. A lane window's direction is the arc's times the vehicle's
+        `lane_class` (mixed fleets: only the same class may follow)."""
         steps = route.steps
         arcs: list[Arc] = []
         departures: list[float] = []

@@ -27,7 +27,7 @@ from app.core.errors import (
     format_span,
 )
 from app.core.events import EventLog
-from app.core.execution import ExecutionModel, StepBounds, retime_steps
+from app.core.execution import ExecutionModel, StepBounds, WindowColumns, retime_steps
 from app.core.fleet_closures import FleetClosures
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
@@ -344,8 +344,9 @@ class Fleet(FleetClosures):
         """A profile of the AGV's own, or None where it is the map's (or none is given)."""
         return None if vehicle is None or vehicle == self.profile else vehicle
 
-    def _windows_of(self, route: Route) -> tuple[list[NodeWindow], list[LaneWindow]]:
-        return self.dispatch.model_of(route).windows(self.map, route,
+    def _columns_of(self, route: Route) -> WindowColumns:
+        """The windows the route holds, timed by its vehicle (as columns)."""
+        return self.dispatch.model_of(route).columns(self.map, route,
                                                     self.lane_class(route.vehicle))
 
     def _finish(self, planned: PlannedRoute, dry_run: bool) -> Route:
@@ -500,7 +501,7 @@ class Fleet(FleetClosures):
                 self.table.remove(window_id)
         # The joined route's windows (the tail alone was validated: the kept steps are
         # the old route's, already held).
-        self._place(route, *self._windows_of(route), from_step=old.reported)
+        self._place(route, *self._columns_of(route).objects(), from_step=old.reported)
         self.routes[agv_id] = route
         self.dispatch.order_lane_parts(route, from_step=old.released_until + 1)
         self.dispatch.release(route)

@@ -50,32 +50,29 @@ def _start_latest(
 
 
 class PlannedRoute:
-    """A route and the windows it would hold (validated against the table; without ids
-    until the fleet commits them). Given as columns, the window objects are made when
-    first asked for: a dry run never needs them."""
+    """A route and the windows it would hold, as columns (validated against the table;
+    without ids until the fleet commits them). The window objects are made when first
+    asked for: a dry run never needs them."""
 
-    __slots__ = ("_columns", "_lanes", "_nodes", "route")
+    __slots__ = ("_made", "columns", "route")
 
-    def __init__(self, route: Route, nodes: list[NodeWindow] | None = None,
-                 lanes: list[LaneWindow] | None = None,
-                 columns: WindowColumns | None = None) -> None:
-        assert (nodes is None) == (lanes is None) != (columns is None)
+    def __init__(self, route: Route, columns: WindowColumns) -> None:
         self.route = route
-        self._nodes, self._lanes, self._columns = nodes, lanes, columns
+        self.columns = columns
+        self._made: tuple[list[NodeWindow], list[LaneWindow]] | None = None
 
-    def _made(self) -> tuple[list[NodeWindow], list[LaneWindow]]:
-        if self._nodes is None or self._lanes is None:
-            assert self._columns is not None
-            self._nodes, self._lanes = self._columns.objects()
-        return self._nodes, self._lanes
+    def _windows(self) -> tuple[list[NodeWindow], list[LaneWindow]]:
+        if self._made is None:
+            self._made = self.columns.objects()
+        return self._made
 
     @property
     def nodes(self) -> list[NodeWindow]:
-        return self._made()[0]
+        return self._windows()[0]
 
     @property
     def lanes(self) -> list[LaneWindow]:
-        return self._made()[1]
+        return self._windows()[1]
 
 
 def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudget
@@ -122,7 +119,7 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
     route = Route(agv_id, steps, start_time, stats, start_heading=request.start_heading,
                   held_from=request.held_from, vehicle=request.vehicle)
     columns = request.execution.columns(wmap, route, request.lane_class)
-    planned = PlannedRoute(route, columns=columns)
+    planned = PlannedRoute(route, columns)
     # The compiled twin of the check first (no Python objects, GIL released); the Python
     # walk only words what it finds, or checks alone with the Python engine.
     first = (table.native.first_conflict_of(columns, agv_id)

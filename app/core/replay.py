@@ -41,12 +41,12 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
     if op == "route.commit":
         route = route_from_record(a["agv"], a["route"])
         with fleet._lock:
-            fleet._commit(PlannedRoute(route, *fleet._windows_of(route)))
+            fleet._commit(PlannedRoute(route, fleet._columns_of(route)))
     elif op == "batch.commit":  # one change: every route of the batch, in planning order
         with fleet._lock:
             for item in a["routes"]:
                 route = route_from_record(item["agv"], item["route"])
-                fleet._commit(PlannedRoute(route, *fleet._windows_of(route)))
+                fleet._commit(PlannedRoute(route, fleet._columns_of(route)))
     elif op == "route.replan":
         with fleet._lock:
             fleet._recommit_replan(route_from_record(a["agv"], a["route"]))
