@@ -8,7 +8,6 @@ thousands of windows stay fast (the checker's own `find_conflicts` compares ever
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import sys
@@ -23,6 +22,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+from lorr_files import read_problem  # noqa: E402
 
 from tests.support.checker import (  # noqa: E402
     Profile,
@@ -107,42 +108,17 @@ class Instance:
         return [n for n in range(1, self.width * self.height + 1) if not self.free[n]]
 
 
-def _ints(text: str) -> list[int]:
-    return [int(x) for x in re.findall(r"-?\d+", text)]
-
-
 def load_instance(path: str | Path) -> Instance:
-    """Read a LoRR problem `.json` with its map, agents and tasks files."""
-    path = Path(path).resolve()
-    spec = json.loads(path.read_text())
-    base = path.parent
-    lines = (base / spec["mapFile"]).read_text().splitlines()
-    header: dict[str, str] = {}
-    i = 0
-    while lines[i].strip().lower() != "map":
-        parts = lines[i].split()
-        if len(parts) >= 2:
-            header[parts[0].lower()] = parts[1]
-        i += 1
-    height, width = int(header["height"]), int(header["width"])
-    rows = [line.rstrip("\r") for line in lines[i + 1 : i + 1 + height]]
-    free = [False] + [rows[y][x] in ".ESG" for y in range(height) for x in range(width)]
-    agents = (base / spec["agentFile"]).read_text().splitlines()
-    count = int(agents[0].strip())
-    team = int(spec.get("teamSize", count))
-    starts = [int(x.strip()) + 1 for x in agents[1 : 1 + count] if x.strip()][:team]
-    task_lines = (base / spec["taskFile"]).read_text().splitlines()
-    n_tasks = int(task_lines[0].strip())
-    tasks = [[loc + 1 for loc in _ints(line)] for line in task_lines[1 : 1 + n_tasks]
-             if line.strip()]
-    for node in starts + [n for t in tasks for n in t]:
-        if not (1 <= node <= width * height) or not free[node]:
-            raise ValueError(f"location {node - 1} of {path.name} is not a free cell")
-    return Instance(path=path, name=path.stem, width=width, height=height, rows=rows,
-                    starts=starts, tasks=tasks, team_size=team,
-                    reveal=round(float(spec.get("numTasksReveal", 1)) * team),
-                    agent_counter=int(spec.get("agentCounter", 10)),
-                    delay=dict(spec.get("delayConfig") or {}), free=free)
+    """Read a LoRR problem `.json` with its map, agents and tasks files (`lorr_files`:
+    a file not of the format raises `LorrFormatError` naming the file and line)."""
+    p = read_problem(path)
+    grid = p.grid
+    free = [False] + [grid.is_free(loc) for loc in range(grid.width * grid.height)]
+    return Instance(path=p.path, name=p.path.stem, width=grid.width, height=grid.height,
+                    rows=list(grid.rows), starts=[loc + 1 for loc in p.starts],
+                    tasks=[[loc + 1 for loc in task] for task in p.tasks],
+                    team_size=p.team_size, reveal=round(p.num_tasks_reveal * p.team_size),
+                    agent_counter=p.agent_counter, delay=dict(p.delay_config), free=free)
 
 
 class Distances:

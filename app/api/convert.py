@@ -67,6 +67,10 @@ def map_public(fleet: Fleet, geometry: bool = False) -> MapPublic:
         "release_horizon": fleet.execution.release_horizon,
         "clock": _time(fleet.map_time),
         "stations": [wmap.node_ids[n] for n in fleet.stations],
+        "idle_agvs": fleet.make_way.idle_agvs,
+        "no_parking": [wmap.node_ids[n] for n in sorted(fleet.make_way.no_parking)],
+        "make_way_depth": fleet.make_way.depth,
+        "make_way_timeout": fleet.make_way.timeout,
         "agv_count": fleet.counts()[0],
         "route_count": fleet.counts()[1],
     }
@@ -119,6 +123,8 @@ def route_public(fleet: Fleet, route: Route) -> RoutePublic:
             by=wait_public(fleet, route.blocked_by[0]) if route.blocked_by else None),
         reported=route.reported,
         cancelled=route.cancelled,
+        reason=route.reason,
+        for_agv=route.for_agv,
     )
 
 
@@ -175,6 +181,7 @@ def agv_public(fleet: Fleet, idle: IdleAgv) -> AgvPublic:
         heading=fleet.map.format_heading(idle.heading),
         since=idle.since,
         reservation_id=idle.window_id,
+        movable=idle.agv_id in fleet.movable,
     )
 
 
@@ -189,4 +196,5 @@ def routed_agv_public(fleet: Fleet, route: Route) -> AgvPublic:
         heading=fleet.map.format_heading(goal.heading_in),
         since=goal.atime,
         reservation_id=parking,
+        movable=route.agv_id in fleet.movable,
     )

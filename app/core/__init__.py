@@ -16,6 +16,9 @@
                 runs, the compiled one (native/, native_arrays) or sipp.py
     batches     batch.plan_batch (a wave of requests planned together on a scratch table,
                 the order changed priority-based-search style; Fleet.plan_batch commits)
+    make way    make_way.plan_make_way (a request and the movable idle AGVs in its way,
+                moved to parking nodes first, priority inherited along a chain),
+                make_way.MakeWayPolicy (the map's idle_agvs rules); Fleet.request_route
     checking    validation.find_conflicts (a route's windows against the table, in words;
                 with the compiled engine its twin, native_arrays.WindowArrays
                 .first_conflict_of, checks first)
@@ -47,11 +50,12 @@ from app.core.errors import (
     RouteRejected,
     UnknownNode,
 )
-from app.core.fleet import UNSET, Fleet, IdleAgv
+from app.core.fleet import UNSET, Fleet, IdleAgv, Planned
 from app.core.graph import GRID_HEADINGS, ArcSpec, NodeSpec, WarehouseMap
 from app.core.grids import grid_map, load_movingai, parse_movingai
 from app.core.heuristics import HEURISTICS, HeuristicCache
 from app.core.kinematics import VehicleProfile
+from app.core.make_way import IDLE_AGVS, MakeWayPolicy
 from app.core.planner import ALGORITHMS, plan_route
 from app.core.registry import MapRegistry
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
@@ -62,6 +66,7 @@ __all__ = [
     "ALGORITHMS",
     "GRID_HEADINGS",
     "HEURISTICS",
+    "IDLE_AGVS",
     "UNSET",
     "AgvBound",
     "ArcSpec",
@@ -75,12 +80,14 @@ __all__ = [
     "InvalidRequest",
     "LaneWindow",
     "LimitReached",
+    "MakeWayPolicy",
     "MapRegistry",
     "NoRoute",
     "NodeSpec",
     "NodeWindow",
     "NotFound",
     "PlanStats",
+    "Planned",
     "PlanningBudget",
     "PlanningBudgetExceeded",
     "ReservationTable",

@@ -23,6 +23,7 @@ from app.core.errors import (
     InvalidProfile,
     InvalidRequest,
     LimitReached,
+    NoRoute,
     NotFound,
     format_span,
 )
@@ -33,13 +34,15 @@ from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.journal import NO_JOURNAL, Journal, route_record
 from app.core.kinematics import VehicleProfile
+from app.core.make_way import MakeWayPlan, MakeWayPolicy, Standing, plan_make_way
 from app.core.native_arrays import map_arrays
 from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step
 from app.core.search_stats import PlanningBudget
 
-__all__ = ["OPTIMISTIC_TRIES", "UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Report"]
+__all__ = ["OPTIMISTIC_TRIES", "UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Planned",
+           "Report"]
 
 _V = TypeVar("_V")
 _A = TypeVar("_A")
@@ -79,6 +82,15 @@ class OrderUpdate:
     released: int
 
 
+@dataclass(frozen=True, slots=True)
+class Planned:
+    """A route request's answer: the route, and the make-way routes committed with it (in
+    commit order; make_way.py)."""
+
+    route: Route
+    made_way: list[Route]
+
+
 @dataclass(slots=True)
 class Report:
     """What a progress or delay report did."""
@@ -108,6 +120,7 @@ class _Saved:
     closure_pending: dict[str, bool]
     retimings: int
     vehicles: dict[str, VehicleProfile]
+    movable: set[str]
 
 
 class Fleet(FleetClosures):
@@ -127,6 +140,7 @@ class Fleet(FleetClosures):
         execution: ExecutionModel | None = None,
         stations: tuple[int, ...] = (),
         journal: Journal = NO_JOURNAL,
+        make_way: MakeWayPolicy | None = None,
     ) -> None:
         self.map_id = map_id
         #: Nodes whose exact heuristic tables were built at registration (kept warm).
@@ -145,6 +159,10 @@ class Fleet(FleetClosures):
         self.next_closure = 0  # closures made so far (their ids: c-1, c-2, ...)
         #: AGVs with a vehicle profile of their own (mixed fleets).
         self.vehicles: dict[str, VehicleProfile] = {}
+        #: What idle AGVs do when a route needs their node (make_way.py), and which AGVs
+        #: may be moved (the AGV field `movable`).
+        self.make_way = make_way or MakeWayPolicy()
+        self.movable: set[str] = set()
         #: The map's clock: the latest time a report or heartbeat carried (never goes back).
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
@@ -169,6 +187,48 @@ class Fleet(FleetClosures):
         return self.execution.confirmed
 
     # -- routes ----------------------------------------------------------------------------
+    def request_route(
+        self,
+        agv_id: str,
+        start: NodeId,
+        goal: NodeId,
+        start_time: float | None = None,
+        start_heading: str | float | _Unset | None = UNSET,
+        algorithm: str = "sipp",
+        heuristic: str = "exact",
+        dry_run: bool = False,
+        replan: bool = False,
+        vehicle: VehicleProfile | None = None,
+    ) -> Planned:
+        """`plan`, and on a map whose idle AGVs make way, the movable idle AGVs in the
+        request's way moved with it, all or nothing (make_way.py): the answer lists the
+        make-way routes committed (or, dry, that would be)."""
+        if replan or not self.make_way.on or algorithm != "sipp":
+            return Planned(self.plan(agv_id, start, goal, start_time, start_heading,
+                                     algorithm, heuristic, dry_run, replan, vehicle), [])
+        if vehicle is not None:
+            self._check_vehicle(vehicle)
+        s, g = self.map.index(start), self.map.index(goal)
+        t0 = self.clock() if start_time is None else float(start_time)
+        # Under the lock throughout: the make-way routes and the request are one change.
+        with self._lock:
+            request = self._plan_request(agv_id, s, g, t0, start_heading, algorithm,
+                                         heuristic, vehicle)
+            try:
+                direct: PlannedRoute | None = plan_route(request, self.cache, self.budget)
+                refusal: NoRoute | None = None
+            except NoRoute as exc:
+                direct, refusal = None, exc
+            found = plan_make_way(request, direct, self._movable_standing(), self.make_way,
+                                  self.dispatch, self._make_way_request, self.cache,
+                                  self.budget, max(self.map_time, t0))
+            if found is not None:
+                return self._finish_make_way(found, dry_run)
+            if direct is None:
+                assert refusal is not None
+                raise refusal
+            return Planned(self._finish(direct, dry_run), [])
+
     def plan(
         self,
         agv_id: str,
@@ -286,6 +346,86 @@ class Fleet(FleetClosures):
             self._record("batch.commit", agvs=[r["agv"] for r in records], routes=records)
         by_agv = {p.route.agv_id: p.route.snapshot() for p in found.planned}
         return [by_agv[item.agv_id] for item in items], found
+
+    # -- idle AGVs make way (make_way.py) ----------------------------------------------------
+    def _movable_standing(self) -> list[Standing]:
+        """The movable AGVs standing idle: put idle, or parked at the goal of a finished
+        route (reported on confirmed maps; arrived by the map's clock on timetable maps)."""
+        out: list[Standing] = []
+        for agv in sorted(self.movable):
+            idle = self.idle.get(agv)
+            if idle is not None:
+                out.append(Standing(agv, idle.node, -math.inf if idle.since is None
+                                    else idle.since, idle.window_id))
+                continue
+            route = self.routes.get(agv)
+            if route is None or not self._parked(route):
+                continue
+            window = self._standing_window(agv)
+            if window is not None:
+                out.append(Standing(agv, route.goal, route.arrival_time, window.id))
+        return out
+
+    def _parked(self, route: Route) -> bool:
+        last = len(route.steps) - 1
+        if self.confirmed:
+            return route.reported == last
+        return route.arrival_time <= self.map_time + TIME_EPS
+
+    def _make_way_request(self, standing: Standing, goal: int, t0: float) -> PlanRequest:
+        """The search request of a make-way route: from where the AGV stands, as it
+        stands (its heading), to `goal` from `t0`."""
+        agv = standing.agv_id
+        idle = self.idle.get(agv)
+        heading = idle.heading if idle is not None else self.routes[agv].steps[-1].heading_in
+        return self._request(agv, self.vehicles.get(agv), standing.node, goal, t0, heading,
+                             "sipp", "exact", self._standing_since(agv))
+
+    def _finish_make_way(self, found: MakeWayPlan, dry_run: bool) -> Planned:
+        """Commit the make-way routes, then the request's, as one change (unless dry)."""
+        request = found.request.route
+        for planned in found.moves:
+            planned.route.reason = "make_way"
+            planned.route.for_agv = request.agv_id
+        if dry_run:
+            return Planned(request, [p.route for p in found.moves])
+        planned_all = [*found.moves, found.request]
+        records = [{"agv": p.route.agv_id, "route": route_record(p.route)}
+                   for p in planned_all]  # as planned: commit may re-time them
+        for planned in planned_all:
+            self._commit(planned)
+        self._record("route.make_way", agv=request.agv_id, routes=records)
+        return Planned(request.snapshot(),
+                       [self.routes[p.route.agv_id].snapshot() for p in found.moves])
+
+    def standing_node(self, agv_id: str) -> NodeId:
+        """Where a known AGV stands for its next route: its idle node, or its route's goal
+        (a route request without `start`)."""
+        with self._lock:
+            idle = self.idle.get(agv_id)
+            route = self.routes.get(agv_id)
+        if idle is not None:
+            return self.map.node_ids[idle.node]
+        if route is not None:
+            return self.map.node_ids[route.goal]
+        raise InvalidRequest(f"AGV {agv_id!r} is not on map {self.map_id!r}: give the "
+                             "route's 'start'")
+
+    def patch_agv(self, agv_id: str, movable: bool | None = None) -> IdleAgv | Route:
+        """Change an AGV's attributes (not its route or windows): `movable`."""
+        with self._lock:
+            if self._is_new(agv_id):
+                raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
+            if movable is not None:
+                self._set_movable(agv_id, movable)
+            self._record("agv.patch", agv=agv_id, movable=movable)
+            return self.agv(agv_id)
+
+    def _set_movable(self, agv_id: str, movable: bool) -> None:
+        if movable:
+            self.movable.add(agv_id)
+        else:
+            self.movable.discard(agv_id)
 
     def _plan_request(self, agv_id: str, s: int, g: int, t0: float,
                       start_heading: str | float | _Unset | None, algorithm: str,
@@ -469,7 +609,7 @@ class Fleet(FleetClosures):
                       held_from=old.held_from, reported=old.reported,
                       released_until=old.released_until, delay=old.delay,
                       order_updates=list(old.order_updates), order_id=old.order_id,
-                      vehicle=old.vehicle)
+                      vehicle=old.vehicle, reason="replan")
         if dry_run:
             return route, None
         record = route_record(route)  # as planned: commit may re-time it
@@ -774,11 +914,12 @@ class Fleet(FleetClosures):
 
     # -- idle AGVs and holds ------------------------------------------------------------------
     def set_idle(self, agv_id: str, node: NodeId, heading: str | float | None = None,
-                 since: float | None = None, vehicle: VehicleProfile | None = None
-                 ) -> IdleAgv:
+                 since: float | None = None, vehicle: VehicleProfile | None = None,
+                 movable: bool | None = None) -> IdleAgv:
         """The AGV stands at `node` from `since` (None: all along), holding it with no end.
         A route it had is cancelled first. `vehicle`: its own profile from now on (mixed
-        fleets; else the one it has)."""
+        fleets; else the one it has). `movable`: whether it may be moved out of the way
+        (None: as it was; a new AGV is not)."""
         if vehicle is not None:
             self._check_vehicle(vehicle)
         index = self.map.index(node)
@@ -810,10 +951,13 @@ class Fleet(FleetClosures):
             self.idle[agv_id] = idle
             if vehicle is not None:
                 self._own_vehicle(agv_id, vehicle)
+            if movable is not None:
+                self._set_movable(agv_id, movable)
             self.events.append("agv.idle", idle)
             self._retime_after(window)
             self._record("idle", agv=agv_id, node=node, heading=parsed, since=since,
-                         vehicle=None if vehicle is None else asdict(vehicle))
+                         vehicle=None if vehicle is None else asdict(vehicle),
+                         movable=movable)
             return idle
 
     def _retime_after(self, window: NodeWindow) -> None:
@@ -829,6 +973,7 @@ class Fleet(FleetClosures):
             self.routes.pop(agv_id, None)
             self.idle.pop(agv_id, None)
             self.vehicles.pop(agv_id, None)
+            self.movable.discard(agv_id)
             self._release_all(agv_id)
             self.events.append("agv.removed", {"agv_id": agv_id})
             self.dispatch.release_all()
@@ -979,7 +1124,7 @@ class Fleet(FleetClosures):
                       {a: replace(i) for a, i in self.idle.items()},
                       {i: c.copy() for i, c in self.closures.items()}, self.next_closure,
                       dict(self.dispatch.hold_pending), dict(self.dispatch.closure_pending),
-                      self.retimings, dict(self.vehicles))
+                      self.retimings, dict(self.vehicles), set(self.movable))
 
     def _roll_back(self, saved: object) -> None:
         assert isinstance(saved, _Saved)
@@ -995,6 +1140,8 @@ class Fleet(FleetClosures):
         _refill(self.idle, saved.idle)
         _refill(self.closures, saved.closures)
         _refill(self.vehicles, saved.vehicles)
+        self.movable.clear()
+        self.movable.update(saved.movable)
         _refill(self.dispatch.hold_pending, saved.hold_pending)
         _refill(self.dispatch.closure_pending, saved.closure_pending)
         self.dispatch.table = self.table

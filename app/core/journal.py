@@ -16,13 +16,14 @@ which the store pickles; `restore` builds a fleet from it.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
 from app.core.events import Event
 from app.core.execution import ExecutionModel
 from app.core.graph import Arc, WarehouseMap
 from app.core.kinematics import VehicleProfile
+from app.core.make_way import MakeWayPolicy
 from app.core.reservations import LaneWindow, NodeWindow
 from app.core.route import PlanStats, Route, Step
 
@@ -34,6 +35,7 @@ __all__ = [
     "MapSpec",
     "ReplayFailed",
     "Store",
+    "make_way_from_spec",
     "map_from_spec",
     "map_spec",
     "route_from_record",
@@ -42,7 +44,7 @@ __all__ = [
 
 #: Bumped whenever a snapshot's classes change shape: a store refuses snapshots of another
 #: format rather than misread them.
-SNAPSHOT_FORMAT = 2
+SNAPSHOT_FORMAT = 3
 
 
 class Journal(Protocol):
@@ -91,7 +93,9 @@ MapSpec = dict[str, Any]
 
 
 def map_spec(map_id: str, wmap: WarehouseMap, profile: VehicleProfile,
-             execution: ExecutionModel, stations: tuple[int, ...]) -> MapSpec:
+             execution: ExecutionModel, stations: tuple[int, ...],
+             make_way: MakeWayPolicy | None = None) -> MapSpec:
+    policy = make_way or MakeWayPolicy()
     return {
         "id": map_id,
         "node_ids": list(wmap.node_ids),
@@ -105,6 +109,8 @@ def map_spec(map_id: str, wmap: WarehouseMap, profile: VehicleProfile,
         "execution": {"mode": execution.mode, "length": execution.length,
                       "release_horizon": execution.release_horizon},
         "stations": list(stations),
+        "idle_agvs": {"mode": policy.idle_agvs, "no_parking": sorted(policy.no_parking),
+                      "depth": policy.depth, "timeout": policy.timeout},
     }
 
 
@@ -123,6 +129,15 @@ def map_from_spec(spec: MapSpec) -> tuple[WarehouseMap, VehicleProfile, Executio
     return wmap, profile, execution, tuple(spec["stations"])
 
 
+def make_way_from_spec(spec: MapSpec) -> MakeWayPolicy:
+    """The map's idle-AGV rules (a spec recorded before they existed: idle AGVs hold)."""
+    idle = spec.get("idle_agvs")
+    if idle is None:
+        return MakeWayPolicy()
+    return MakeWayPolicy(idle["mode"], frozenset(idle["no_parking"]), int(idle["depth"]),
+                         float(idle["timeout"]))
+
+
 # -- routes -------------------------------------------------------------------------------------
 def route_record(route: Route) -> dict[str, Any]:
     """What a committed route was, as it was answered: steps, start, statistics."""
@@ -134,6 +149,8 @@ def route_record(route: Route) -> dict[str, Any]:
         "held_from": route.held_from,
         "stats": asdict(route.stats),
         "vehicle": None if route.vehicle is None else asdict(route.vehicle),
+        "reason": route.reason,
+        "for_agv": route.for_agv,
     }
 
 
@@ -144,7 +161,8 @@ def route_from_record(agv_id: str, record: dict[str, Any]) -> Route:
     vehicle = record.get("vehicle")
     return Route(agv_id, steps, float(record["start_time"]), PlanStats(**record["stats"]),
                  start_heading=record["start_heading"], held_from=record["held_from"],
-                 vehicle=None if vehicle is None else VehicleProfile(**vehicle))
+                 vehicle=None if vehicle is None else VehicleProfile(**vehicle),
+                 reason=record.get("reason", "request"), for_agv=record.get("for_agv"))
 
 
 # -- snapshots ----------------------------------------------------------------------------------
@@ -166,4 +184,6 @@ class FleetState:
     closure_pending: dict[str, bool]
     next_closure: int
     vehicles: dict[str, VehicleProfile]
+    #: AGVs that may be moved out of the way (make_way.py).
+    movable: set[str] = field(default_factory=set)
 

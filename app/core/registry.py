@@ -18,6 +18,7 @@ from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.journal import NO_JOURNAL, FleetState, ReplayFailed, Store, map_spec
 from app.core.kinematics import VehicleProfile
+from app.core.make_way import MakeWayPolicy
 from app.core.search_stats import PlanningBudget
 
 __all__ = ["MapRegistry"]
@@ -55,21 +56,25 @@ class MapRegistry:
             )
 
     def add(self, wmap: WarehouseMap, profile: VehicleProfile, map_id: str | None = None,
-            execution: ExecutionModel | None = None, stations: Sequence[int] = ()) -> Fleet:
+            execution: ExecutionModel | None = None, stations: Sequence[int] = (),
+            make_way: MakeWayPolicy | None = None) -> Fleet:
         """A new map with its fleet. `stations`: nodes whose exact heuristic tables are
-        built now and kept (raises InvalidMap, adding nothing, when they do not fit)."""
+        built now and kept (raises InvalidMap, adding nothing, when they do not fit).
+        `make_way`: what its idle AGVs do (default: they hold their nodes)."""
         self.check_size(wmap.node_count)
         # Built before the map is added (and forgotten if adding fails): the map is never
         # there without its stations' tables.
         self.cache.pin(wmap, profile, stations)
         try:
-            return self._add(wmap, profile, map_id, execution, tuple(sorted(set(stations))))
+            return self._add(wmap, profile, map_id, execution, tuple(sorted(set(stations))),
+                             make_way)
         except Exception:
             self.cache.forget_map(wmap)
             raise
 
     def _add(self, wmap: WarehouseMap, profile: VehicleProfile, map_id: str | None,
-             execution: ExecutionModel | None, stations: tuple[int, ...]) -> Fleet:
+             execution: ExecutionModel | None, stations: tuple[int, ...],
+             make_way: MakeWayPolicy | None = None) -> Fleet:
         with self._lock:
             if map_id is None:
                 map_id = next(f"map-{i}" for i in self._ids if f"map-{i}" not in self._fleets)
@@ -81,10 +86,11 @@ class MapRegistry:
                                    "limit", remedy="remove-a-map")
             fleet = Fleet(map_id, wmap, profile, self.cache, self.budget, self.max_agvs,
                           self.clock, execution=execution, stations=stations,
-                          journal=self.store)
+                          journal=self.store, make_way=make_way)
             # Recorded under the registry's lock: before any change of the new map.
             self.store.record(map_id, "map.add",
-                              map_spec(map_id, wmap, profile, fleet.execution, stations))
+                              map_spec(map_id, wmap, profile, fleet.execution, stations,
+                                       fleet.make_way))
             self.store.attach(map_id, partial(replay.capture, fleet))
             self._fleets[map_id] = fleet
             return fleet

@@ -23,6 +23,7 @@ from app.core.journal import (
     FleetState,
     Journal,
     MapSpec,
+    make_way_from_spec,
     map_from_spec,
     map_spec,
     route_from_record,
@@ -42,7 +43,9 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
         route = route_from_record(a["agv"], a["route"])
         with fleet._lock:
             fleet._commit(PlannedRoute(route, fleet._columns_of(route)))
-    elif op == "batch.commit":  # one change: every route of the batch, in planning order
+    elif op in ("batch.commit", "route.make_way"):
+        # One change: every route of the batch in planning order; the make-way routes,
+        # then the request's.
         with fleet._lock:
             for item in a["routes"]:
                 route = route_from_record(item["agv"], item["route"])
@@ -63,7 +66,10 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
     elif op == "idle":
         vehicle = a.get("vehicle")
         fleet.set_idle(a["agv"], a["node"], a["heading"], a["since"],
-                       None if vehicle is None else VehicleProfile(**vehicle))
+                       None if vehicle is None else VehicleProfile(**vehicle),
+                       a.get("movable"))
+    elif op == "agv.patch":
+        fleet.patch_agv(a["agv"], a["movable"])
     elif op == "agv.remove":
         fleet.remove_agv(a["agv"])
     elif op == "hold.add":
@@ -91,14 +97,15 @@ def capture(fleet: Fleet) -> FleetState:
         events, next_event = fleet.events.export()
         return FleetState(
             SNAPSHOT_FORMAT,
-            map_spec(fleet.map_id, fleet.map, fleet.profile, fleet.execution, fleet.stations),
+            map_spec(fleet.map_id, fleet.map, fleet.profile, fleet.execution, fleet.stations,
+                     fleet.make_way),
             windows, next_id,
             {agv: r.snapshot() for agv, r in fleet.routes.items()},
             {agv: replace(i) for agv, i in fleet.idle.items()},
             fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending),
             {i: c.copy() for i, c in fleet.closures.items()},
             dict(fleet.dispatch.closure_pending), fleet.next_closure,
-            dict(fleet.vehicles))
+            dict(fleet.vehicles), set(fleet.movable))
 
 
 def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
@@ -106,7 +113,8 @@ def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_
     """An empty fleet on the map a spec describes (its `map.add`, or a snapshot's)."""
     wmap, profile, execution, stations = map_from_spec(spec)
     return Fleet(spec["id"], wmap, profile, cache, budget, max_agvs, clock,
-                 execution=execution, stations=stations, journal=journal)
+                 execution=execution, stations=stations, journal=journal,
+                 make_way=make_way_from_spec(spec))
 
 
 def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
@@ -128,4 +136,5 @@ def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, ma
     fleet.dispatch.closure_pending.update(state.closure_pending)
     fleet.next_closure = state.next_closure
     fleet.vehicles.update(state.vehicles)
+    fleet.movable.update(state.movable)
     return fleet

@@ -75,6 +75,10 @@ class Route:
     #: The vehicle profile it is timed for, when its AGV has its own (mixed fleets);
     #: None: the map's.
     vehicle: VehicleProfile | None = None
+    #: Why it was planned: "request", "replan", or "make_way" (an idle AGV moved out of
+    #: the way of `for_agv`'s request; make_way.py).
+    reason: str = "request"
+    for_agv: str | None = None
 
     def snapshot(self) -> Route:
         """A copy that later changes (re-timing, release) leave as it is, for readers

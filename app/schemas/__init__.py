@@ -6,6 +6,7 @@ The core never sees these: the routers convert at the edge.
 from app.schemas.agvs import (
     AgvCreate,
     AgvList,
+    AgvUpdate,
     AgvPublic,
     ClockCreate,
     ClockPublic,
@@ -41,6 +42,7 @@ from app.schemas.reservations import ReservationCreate, ReservationList, Reserva
 from app.schemas.routes import (
     BlockedPublic,
     PlanStatsPublic,
+    RouteCommitted,
     RouteCreate,
     RouteList,
     RoutePublic,
@@ -51,6 +53,7 @@ from app.schemas.routes import (
 __all__ = [
     "AgvCreate",
     "AgvList",
+    "AgvUpdate",
     "AgvPublic",
     "AgvRemovedData",
     "ArcCreate",
@@ -88,6 +91,7 @@ __all__ = [
     "ResetData",
     "RouteBatchCreate",
     "RouteBatchPublic",
+    "RouteCommitted",
     "RouteCreate",
     "RouteList",
     "RoutePublic",

@@ -10,8 +10,17 @@ from app.schemas.common import Heading, NodeId, Time
 from app.schemas.maps import VehicleCreate
 from app.schemas.routes import RoutePublic
 
-__all__ = ["AgvCreate", "AgvList", "AgvPublic", "ClockCreate", "ClockPublic", "DelayCreate",
-           "ProgressCreate", "ProgressPublic"]
+__all__ = [
+    "AgvCreate",
+    "AgvList",
+    "AgvUpdate",
+    "AgvPublic",
+    "ClockCreate",
+    "ClockPublic",
+    "DelayCreate",
+    "ProgressCreate",
+    "ProgressPublic",
+]
 
 
 class AgvCreate(BaseModel):
@@ -29,6 +38,20 @@ class AgvCreate(BaseModel):
     vehicle: VehicleCreate | None = Field(
         None, description="Mixed fleets: this AGV's own vehicle profile from now on (it "
         "keeps it until changed); absent: the one it has, or the map's.")
+    movable: bool | None = Field(
+        None, description="Whether the service may move it out of the way while it stands "
+        "idle (maps with `idle_agvs: make_way`); absent: as it was (a new AGV: false).")
+
+
+class AgvUpdate(BaseModel):
+    """Change an AGV's attributes, not its route or windows."""
+
+    model_config = ConfigDict(extra="forbid",
+                              json_schema_extra={"examples": [{"movable": True}]})
+
+    movable: bool | None = Field(
+        None, description="Whether the service may move it out of the way while it stands "
+        "idle (maps with `idle_agvs: make_way`). Absent: unchanged.")
 
 
 class AgvPublic(BaseModel):
@@ -51,6 +74,8 @@ class AgvPublic(BaseModel):
     since: float | None = Field(description="Idle: since when (null: all along); routed: "
                                 "the arrival at the goal.")
     reservation_id: str | None = Field(description="The window that holds `node` with no end.")
+    movable: bool = Field(False, description="The service may move it out of the way while "
+                          "it stands idle (maps with `idle_agvs: make_way`).")
 
 
 class AgvList(BaseModel):

@@ -24,6 +24,7 @@ __all__ = [
 ]
 
 Execution = Literal["timetable", "confirmed"]
+IdleAgvs = Literal["hold", "make_way"]
 Coordinate = Annotated[float, Field(ge=-1e9, le=1e9, allow_inf_nan=False)]
 GridNode = Annotated[StrictInt, Field(ge=1)]
 GridPair = tuple[GridNode, GridNode]
@@ -171,6 +172,21 @@ class MapCreate(_Input):
         "registration and kept, so the first route to each is as fast as the next. Costs "
         "registration time and memory (`422` when they would not fit in "
         "AGV_HEURISTIC_CACHE_MB).", examples=[[12, 57]])
+    idle_agvs: IdleAgvs = Field(
+        "hold", description="`hold` (default): an idle AGV holds its node for good. "
+        "`make_way`: a movable idle AGV (`movable: true`) on a requested route's goal or in "
+        "its way is given a route of its own to a nearby free node (a make-way route), "
+        "planned and committed with the request, all or nothing, when that makes the "
+        "request arrive earlier (or at all).")
+    no_parking: list[NodeId] = Field(
+        default_factory=list, max_length=100_000, description="Nodes no make-way route may "
+        "end at (aisles, crossings, chargers kept free).")
+    make_way_depth: int = Field(
+        3, ge=0, le=64, description="At most this many AGVs are moved for one request "
+        "(moving one may need moving another).")
+    make_way_timeout: float = Field(
+        30.0, gt=0, le=86_400, description="Confirmed maps: seconds of the map's clock a "
+        "make-way route may go without a report after its step 1 is released.")
 
     @model_validator(mode="after")
     def _one_layout(self) -> MapCreate:
@@ -220,7 +236,8 @@ class MapPublic(BaseModel):
                  "rows": 8, "cols": 8, "spacing": 1.0,
                  "vehicle": {**PAPER_GRID_EXAMPLE["vehicle"], "length": 1.0},
                  "execution": "timetable", "release_horizon": 3, "clock": None,
-                 "stations": [], "agv_count": 0,
+                 "stations": [], "idle_agvs": "hold", "no_parking": [],
+                 "make_way_depth": 3, "make_way_timeout": 30.0, "agv_count": 0,
                  "route_count": 0, "nodes": None, "arcs": None, "blocked_nodes": None}
             ]
         }
@@ -240,6 +257,10 @@ class MapPublic(BaseModel):
                                 "report or heartbeat carried; null before the first.")
     stations: list[NodeId] = Field(
         default_factory=list, description="The declared stations (their tables are warm).")
+    idle_agvs: IdleAgvs = "hold"
+    no_parking: list[NodeId] = Field(default_factory=list)
+    make_way_depth: int = 3
+    make_way_timeout: float = 30.0
     agv_count: int = Field(description="AGVs with a route or standing idle.")
     route_count: int
     nodes: list[NodePublic] | None = Field(None, description="With `?include=geometry`.")

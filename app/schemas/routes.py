@@ -9,8 +9,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from app.schemas.common import AgvId, Heading, NodeId, Time, absent
 from app.schemas.maps import VehicleCreate
 
-__all__ = ["BlockedPublic", "PlanStatsPublic", "RouteCreate", "RouteList", "RoutePublic",
-           "StepPublic", "WaitPublic"]
+__all__ = ["BlockedPublic", "PlanStatsPublic", "RouteCommitted", "RouteCreate", "RouteList",
+           "RoutePublic", "StepPublic", "WaitPublic"]
 
 ROUTE_EXAMPLE: dict[str, Any] = {"agv_id": "AGV2", "start": 1, "goal": 8, "start_time": 0.0,
                  "start_heading": "E", "algorithm": "sipp", "heuristic": "exact",
@@ -26,7 +26,9 @@ class RouteCreate(BaseModel):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [ROUTE_EXAMPLE]})
 
     agv_id: AgvId
-    start: NodeId
+    start: NodeId | None = Field(
+        None, description="Absent: where the AGV stands (its idle node, or its route's "
+        "goal): the AGV must be known to the map.")
     goal: NodeId
     start_time: Time | None = Field(
         None, description="Default: now on the server's clock (Unix seconds).")
@@ -139,6 +141,20 @@ class RoutePublic(BaseModel):
     reported: int = Field(0, description="Index of the last step its AGV reported.")
     cancelled: bool = Field(False, description="Cancelled on a confirmed map: cut at its "
                             "stop point; the AGV drives there and then stands idle.")
+    reason: Literal["request", "replan", "make_way"] = Field(
+        "request", description="Why it was planned: a route request, a re-plan, or "
+        "`make_way`: an idle AGV moved out of the way of `for_agv`'s request.")
+    for_agv: str | None = Field(None, description="Make-way routes: whom the AGV made "
+                                "way for (the request that moved it first).")
+
+
+class RouteCommitted(RoutePublic):
+    """A route request's answer: the route, and the make-way routes committed with it."""
+
+    made_way: list[RoutePublic] = Field(
+        default_factory=list, description="Maps with `idle_agvs: make_way`: the routes of "
+        "the idle AGVs moved out of this route's way, committed with it (a dry run: those "
+        "it would commit). Each is a route like any other (`reason: make_way`).")
 
 
 class RouteList(BaseModel):

@@ -16,6 +16,7 @@ def test_demo_map_is_preloaded(client: TestClient) -> None:
         "id": "paper-8x8", "kind": "grid", "node_count": 64, "arc_count": 224, "rows": 8,
         "cols": 8, "spacing": 1.0, "vehicle": {**PAPER_VEHICLE, "length": 1.0},
         "execution": "timetable", "release_horizon": 3, "clock": None, "stations": [],
+        "idle_agvs": "hold", "no_parking": [], "make_way_depth": 3, "make_way_timeout": 30.0,
         "agv_count": 0, "route_count": 0, "nodes": None, "arcs": None, "blocked_nodes": None,
     }
 

@@ -89,7 +89,7 @@ def test_every_operation_is_documented(doc: dict[str, Any]) -> None:
         "list_routes",
         "get_route", "get_route_order", "release_route", "list_reservations", "create_hold",
         "get_reservation",
-        "delete_hold", "list_agvs", "get_agv", "set_agv_idle", "remove_agv",
+        "delete_hold", "list_agvs", "get_agv", "set_agv_idle", "update_agv", "remove_agv",
         "report_progress", "report_delay", "get_clock", "advance_clock", "stream_events",
         "healthz", "readyz", "get_problem_type", "get_metrics",
         "create_closure", "list_closures", "get_closure", "delete_closure",
@@ -155,7 +155,7 @@ def test_request_schemas_have_examples(doc: dict[str, Any]) -> None:
         if body is None:
             continue
         ref = body["content"]["application/json"]["schema"]["$ref"].rsplit("/", 1)[-1]
-        assert ref.endswith("Create"), ref
+        assert ref.endswith(("Create", "Update")), ref  # XCreate, or XUpdate for a PATCH
         assert schemas[ref].get("examples"), ref
     route_example = schemas["RouteCreate"]["examples"][0]
     assert route_example == {"agv_id": "AGV2", "start": 1, "goal": 8, "start_time": 0.0,

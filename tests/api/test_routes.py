@@ -38,6 +38,9 @@ def test_the_contract_example(client: TestClient) -> None:
     stats = body["stats"]
     assert stats["algorithm"] == "sipp" and stats["heuristic"] == "exact"
     assert stats["expanded"] >= 1 and stats["generated"] >= 1 and stats["planning_ms"] >= 0
+    # The answer also lists the make-way routes committed with it (none here); the route
+    # resource is the rest.
+    assert body.pop("made_way") == []
     assert client.get(f"{ROUTES}/AGV2").json() == body
     assert client.get(ROUTES).json() == {"items": [body]}
 

@@ -13,6 +13,7 @@ from app.core.graph import NodeId
 from app.schemas import (
     AgvCreate,
     AgvList,
+    AgvUpdate,
     AgvPublic,
     DelayCreate,
     ProgressCreate,
@@ -67,8 +68,26 @@ def get_agv(agv_id: AgvIdPath, fleet: FleetDep) -> AgvPublic:
 def set_agv_idle(agv_id: AgvIdPath, body: AgvCreate, fleet: FleetDep) -> AgvPublic:
     node = resolve_node(fleet, body.node)
     idle = fleet.set_idle(agv_id, node, body.heading, body.since,
-                          vehicle_profile(body.vehicle))
+                          vehicle_profile(body.vehicle), body.movable)
     return agv_public(fleet, idle)
+
+
+@router.patch(
+    "/{agv_id}",
+    operation_id="update_agv",
+    response_description="The AGV, changed.",
+    summary="Change an AGV's attributes",
+    description="Changes an AGV's attributes without touching its route or its windows: "
+    "`movable` (whether the service may move it out of the way while it stands idle, on "
+    "maps with `idle_agvs: make_way`). Absent fields stay as they are. `404` for an AGV "
+    "the map does not know.",
+    responses=problems(404, 422),
+)
+def update_agv(agv_id: AgvIdPath, body: AgvUpdate, fleet: FleetDep) -> AgvPublic:
+    agv = fleet.patch_agv(agv_id, body.movable)
+    if isinstance(agv, IdleAgv):
+        return agv_public(fleet, agv)
+    return routed_agv_public(fleet, agv)
 
 
 @router.delete(

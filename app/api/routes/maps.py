@@ -10,7 +10,15 @@ from app.api.convert import map_public
 from app.api.deps import FleetDep, MapIdPath, StateDep
 from app.api.errors import ApiProblem
 from app.api.openapi import problems
-from app.core import ArcSpec, NodeSpec, VehicleProfile, WarehouseMap, grid_map, parse_movingai
+from app.core import (
+    ArcSpec,
+    MakeWayPolicy,
+    NodeSpec,
+    VehicleProfile,
+    WarehouseMap,
+    grid_map,
+    parse_movingai,
+)
 from app.core.execution import ExecutionModel
 from app.core.graph import NodeId
 from app.core.lif import parse_lif
@@ -94,7 +102,10 @@ def create_map(body: MapCreate, state: StateDep, response: Response) -> MapPubli
     profile = VehicleProfile(**vehicle)
     execution = ExecutionModel.build(body.execution, profile, length, body.release_horizon)
     stations = [wmap.index(wmap.resolve(n)) for n in [*body.stations, *declared]]
-    fleet = state.registry.add(wmap, profile, body.id, execution, stations)
+    make_way = MakeWayPolicy(body.idle_agvs,
+                             frozenset(wmap.index(wmap.resolve(n)) for n in body.no_parking),
+                             body.make_way_depth, body.make_way_timeout)
+    fleet = state.registry.add(wmap, profile, body.id, execution, stations, make_way)
     response.headers["Location"] = f"/v1/maps/{fleet.map_id}"
     return map_public(fleet)
 

@@ -24,6 +24,7 @@ from app.schemas import (
     OrderEdgePublic,
     OrderNodePublic,
     OrderPublic,
+    RouteCommitted,
     RouteCreate,
     RouteList,
     RoutePublic,
@@ -36,7 +37,14 @@ def plan_arguments(fleet: Fleet, body: RouteCreate) -> dict[str, Any]:
     """What `Fleet.plan` is asked for a request (a route batch builds each of its requests
     here too, so a field of RouteCreate reaches both)."""
     heading = body.start_heading if "start_heading" in body.model_fields_set else UNSET
-    return {"agv_id": body.agv_id, "start": resolve_node(fleet, body.start),
+    if body.start is not None:
+        start = resolve_node(fleet, body.start)
+    elif body.replan:  # where a re-plan starts: the route's last released step
+        route = fleet.route(body.agv_id)
+        start = fleet.map.node_ids[route.steps[route.released_until].node]
+    else:
+        start = fleet.standing_node(body.agv_id)
+    return {"agv_id": body.agv_id, "start": start,
             "goal": resolve_node(fleet, body.goal), "start_time": body.start_time,
             "start_heading": heading, "algorithm": body.algorithm,
             "heuristic": body.heuristic, "vehicle": vehicle_profile(body.vehicle)}
@@ -56,10 +64,13 @@ def plan_arguments(fleet: Fleet, body: RouteCreate) -> dict[str, Any]:
     "defaults to the one it arrived with); an idle AGV at its idle node. On a `confirmed` "
     "map an AGV on its way gets its next route after its goal is reported, or re-plans "
     "this one with `replan: true` (from its `released_until` step). The route carries "
-    "its release: `released_until`, `waiting_for`, `blocked`. Nothing is committed on any "
-    "error.",
+    "its release: `released_until`, `waiting_for`, `blocked`. Without `start` a known AGV "
+    "starts where it stands. On a map with `idle_agvs: make_way`, movable idle AGVs on the "
+    "goal or in the way are moved with the request when that makes it arrive earlier: "
+    "`made_way` lists their routes (`reason: make_way`, `for_agv`), committed with it. "
+    "Nothing is committed on any error.",
     responses={
-        200: {"model": RoutePublic, "description": "Dry run: the route, not committed."},
+        200: {"model": RouteCommitted, "description": "Dry run: the route, not committed."},
         **problems(404, 409, 422, 503,
                    d409="`/problems/no-route` (no conflict-free route, or the goal can "
                    "never be reached), `/problems/agv-bound` (the AGV must start where "
@@ -71,16 +82,20 @@ def plan_arguments(fleet: Fleet, body: RouteCreate) -> dict[str, Any]:
     },
 )
 def plan_route(body: RouteCreate, fleet: FleetDep, state: StateDep,
-               response: Response) -> RoutePublic:
-    route = fleet.plan(**plan_arguments(fleet, body), dry_run=body.dry_run,
-                       replan=body.replan)
+               response: Response) -> RouteCommitted:
+    answer = fleet.request_route(**plan_arguments(fleet, body), dry_run=body.dry_run,
+                                 replan=body.replan)
+    route = answer.route
     state.metrics.planned(route.stats)
+    for moved in answer.made_way:
+        state.metrics.planned(moved.stats)
     if body.dry_run:
         response.status_code = status.HTTP_200_OK
     else:
         response.headers["Location"] = (
             f"/v1/maps/{fleet.map_id}/routes/{quote(body.agv_id, safe='')}")
-    return route_public(fleet, route)
+    return RouteCommitted(**dict(route_public(fleet, route)),
+                          made_way=[route_public(fleet, r) for r in answer.made_way])
 
 
 @router.get(
