@@ -7,7 +7,10 @@
 2. Random sequences of plan / hold / unhold / set_idle / progress / release_route /
    remove_agv never leave two conflicting windows in the table (checked pairwise here with
    the §4 rules, not with the core's code), and every failed operation leaves the table
-   exactly as it was.
+   exactly as it was. The same on maps whose idle AGVs make way (all movable, timetable
+   and confirmed, depth 1–3), with sequences that stand AGVs idle first and then ask for
+   routes to or through their nodes: about half of them commit make-way routes (placing
+   a make-way route's windows nowhere in the scratch table makes it fail).
 3. Every heuristic gives the same arrival.
 4. The heuristic cache is not fooled by a map that reuses a freed map's ``id()`` (it once
    keyed tables by ``id()``; maps now carry a process-unique ``uid``).
@@ -33,11 +36,13 @@ from app.core import (
     CoreError,
     Fleet,
     HeuristicCache,
+    MakeWayPolicy,
     NoRoute,
     Route,
     WarehouseMap,
     grid_map,
 )
+from app.core.execution import ExecutionModel
 from tests.support.checker import check_route_kinematics
 from tests.support.core_helpers import (
     PAPER_PROFILE,
@@ -331,7 +336,9 @@ def _pick(fl: Fleet, agv: str, pick: bool, idle_too: bool = False) -> str:
     return pool[AGVS.index(agv) % len(pool)]
 
 
-def apply(fl: Fleet, op: tuple[Any, ...]) -> Route | None:
+def apply(fl: Fleet, op: tuple[Any, ...]) -> list[Route]:
+    """Apply one operation; the routes it planned (a route request's, and the make-way
+    routes planned with it)."""
     kind = op[0]
     if kind == "plan":
         _, agv, s, g, t, h, bound, dry, algorithm, heuristic = op
@@ -342,8 +349,9 @@ def apply(fl: Fleet, op: tuple[Any, ...]) -> Route | None:
             idle = fl.idle[agv]
             s = fl.map.node_ids[idle.node]
             t = (idle.since or 0.0) + t
-        return fl.plan(agv, s, g, t, h, algorithm=algorithm, heuristic=heuristic,
-                       dry_run=dry)
+        answer = fl.request_route(agv, s, g, t, h, algorithm=algorithm, heuristic=heuristic,
+                                  dry_run=dry)
+        return [answer.route, *answer.made_way]
     if kind == "hold":
         _, holder, n, start, length = op
         fl.add_hold(holder, n, start, None if length is None else start + length)
@@ -360,7 +368,14 @@ def apply(fl: Fleet, op: tuple[Any, ...]) -> Route | None:
         fl.remove_closure(ids[op[1] % len(ids)] if ids and op[1] else "c-999")
     elif kind == "idle":
         _, agv, n, h, since = op
-        fl.set_idle(agv, n, h, since)
+        if fl.confirmed and n in fl.map.index_of and any(
+                w.holder != agv for w in fl.table.node_windows(node=fl.map.index(n))):
+            # A confirmed map takes an AGV found standing as a fact, blocking the routes
+            # after it there (their windows then overlap its own by design): not a fact
+            # these sequences can make up.
+            return []
+        # On a make-way map every idle AGV may be moved.
+        fl.set_idle(agv, n, h, since, movable=fl.make_way.on or None)
     elif kind == "progress":
         _, agv, pick, how, k, n, t = op
         agv = _pick(fl, agv, pick)
@@ -375,7 +390,7 @@ def apply(fl: Fleet, op: tuple[Any, ...]) -> Route | None:
         fl.release_route(_pick(fl, op[1], op[2]))
     else:
         fl.remove_agv(_pick(fl, op[1], op[2], idle_too=True))
-    return None
+    return []
 
 
 @settings(max_examples=200, **COMMON)  # type: ignore[arg-type]
@@ -385,24 +400,70 @@ def test_operation_sequences_keep_the_table_conflict_free(
 ) -> None:
     spec, profile, ops = scenario
     note(repr(scenario))
-    fl = fleet(spec.build(), PROFILES[profile])
+    run_sequence(fleet(spec.build(), PROFILES[profile]), ops)
+
+
+@st.composite
+def make_way_scenarios(draw: st.DrawFn) -> tuple[MapSpec, str, list[tuple[Any, ...]]]:
+    """Sequences that put AGVs idle first, then ask for routes whose goal or way is often
+    where an idle AGV stands (the other operations mixed in)."""
+    spec = draw(map_specs(3, 5))
+    free = st.sampled_from(spec.free)
+    standing = [("idle", agv, draw(free), draw(HEADINGS),
+                 draw(st.one_of(st.none(), quarters(0, 4))))
+                for agv in ("C", "D")[: draw(st.integers(1, 2))]]
+    spots = [op[2] for op in standing]
+    through = st.tuples(st.just("plan"), st.sampled_from(AGVS), free,
+                        st.one_of(st.sampled_from(spots), free), quarters(0, 12), HEADINGS,
+                        st.sampled_from([True, True, False]),
+                        st.sampled_from([False] * 4 + [True]), st.just("sipp"),
+                        st.just("exact"))
+    ops = draw(st.lists(st.one_of(through, through, operations(spec)), min_size=1,
+                        max_size=12))
+    return spec, draw(st.sampled_from(sorted(PROFILES))), [*standing, *ops]
+
+
+@settings(max_examples=120, **COMMON)  # type: ignore[arg-type]
+@given(scenario=make_way_scenarios(), mode=st.sampled_from(["timetable", "confirmed"]),
+       depth=st.sampled_from([1, 2, 3]))
+def test_operation_sequences_with_idle_agvs_making_way(
+    scenario: tuple[MapSpec, str, list[tuple[Any, ...]]], mode: str, depth: int,
+) -> None:
+    """The same sequences on a map whose idle AGVs (all movable) make way: the make-way
+    routes and the requests planned with them keep the table conflict-free, a failed
+    request moves nobody, and a dry run commits nothing."""
+    spec, profile, ops = scenario
+    note(repr((scenario, mode, depth)))
+    vehicle = PROFILES[profile]
+    fl = Fleet("test", spec.build(), vehicle, HeuristicCache(),
+               execution=ExecutionModel.build(mode, vehicle),
+               make_way=MakeWayPolicy("make_way", depth=depth))
+    moved = run_sequence(fl, ops)
+    STATS[f"make-way routes ({mode})"] += moved
+
+
+def run_sequence(fl: Fleet, ops: list[tuple[Any, ...]]) -> int:
+    """Apply the operations, checking the table after each; the make-way routes planned."""
     graph, prof = plain_map(fl.map), plain_profile(fl.profile)
+    moved = 0
     for i, op in enumerate(ops):
         before = snapshot(fl)
         try:
-            route = apply(fl, op)
+            routes = apply(fl, op)
         except CoreError as e:
             STATS[f"failed {op[0]} ({type(e).__name__})"] += 1
             assert snapshot(fl) == before, f"op {i} {op} failed ({e}) but changed the table"
         else:
             STATS[f"ok {op[0]}"] += 1
-            if route is not None:
+            moved += sum(1 for r in routes if r.reason == "make_way")
+            for route in routes:
                 assert check_route_kinematics(graph, prof, plain_route(fl.map, route)) == []
-                if op[7]:  # dry run
-                    assert snapshot(fl) == before, f"op {i} {op}: a dry run changed the table"
+            if routes and op[7]:  # dry run
+                assert snapshot(fl) == before, f"op {i} {op}: a dry run changed the table"
         conflicts = table_conflicts(fl)
         assert conflicts == [], f"after op {i} {op}: {conflicts}"
     STATS["operation sequences"] += 1
+    return moved
 
 
 # ------------------------------------------------------------------ heuristic cache
