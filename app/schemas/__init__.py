@@ -6,8 +6,8 @@ The core never sees these: the routers convert at the edge.
 from app.schemas.agvs import (
     AgvCreate,
     AgvList,
-    AgvUpdate,
     AgvPublic,
+    AgvUpdate,
     ClockCreate,
     ClockPublic,
     DelayCreate,
@@ -53,9 +53,9 @@ from app.schemas.routes import (
 __all__ = [
     "AgvCreate",
     "AgvList",
-    "AgvUpdate",
     "AgvPublic",
     "AgvRemovedData",
+    "AgvUpdate",
     "ArcCreate",
     "ArcPublic",
     "BatchStatsPublic",

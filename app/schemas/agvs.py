@@ -13,8 +13,8 @@ from app.schemas.routes import RoutePublic
 __all__ = [
     "AgvCreate",
     "AgvList",
-    "AgvUpdate",
     "AgvPublic",
+    "AgvUpdate",
     "ClockCreate",
     "ClockPublic",
     "DelayCreate",

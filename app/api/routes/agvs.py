@@ -13,8 +13,8 @@ from app.core.graph import NodeId
 from app.schemas import (
     AgvCreate,
     AgvList,
-    AgvUpdate,
     AgvPublic,
+    AgvUpdate,
     DelayCreate,
     ProgressCreate,
     ProgressPublic,
