@@ -45,6 +45,7 @@ from app.schemas import (
     ReservationPublic,
     RouteBatchCreate,
     RouteBatchPublic,
+    RouteCommitted,
     RouteList,
     RoutePublic,
     VehicleCreate,
@@ -158,13 +159,14 @@ def _get_map(map_id: str, geometry: bool) -> _Call:
                  params={"include": "geometry"} if geometry else None)
 
 
-def _plan_route(map_id: str, agv_id: str, start: NodeId, goal: NodeId,
+def _plan_route(map_id: str, agv_id: str, start: NodeId | None, goal: NodeId,
                 start_time: float | None, start_heading: Heading | _Unset | None,
                 algorithm: str, heuristic: str, dry_run: bool, replan: bool = False,
                 vehicle: VehicleCreate | Mapping[str, Any] | None = None) -> _Call:
-    body: dict[str, Any] = {"agv_id": agv_id, "start": start, "goal": goal,
-                            "algorithm": algorithm, "heuristic": heuristic,
-                            "dry_run": dry_run}
+    body: dict[str, Any] = {"agv_id": agv_id, "goal": goal, "algorithm": algorithm,
+                            "heuristic": heuristic, "dry_run": dry_run}
+    if start is not None:  # absent: where the (known) AGV stands
+        body["start"] = start
     if replan:
         body["replan"] = True
     if vehicle is not None:
@@ -235,12 +237,19 @@ def _order(map_id: str, agv_id: str, after_update: int | None) -> _Call:
 
 
 def _idle(map_id: str, agv_id: str, node: NodeId, heading: Heading | None,
-          since: float | None, vehicle: VehicleCreate | Mapping[str, Any] | None = None
-          ) -> _Call:
+          since: float | None, vehicle: VehicleCreate | Mapping[str, Any] | None = None,
+          movable: bool | None = None) -> _Call:
     body: dict[str, Any] = {"node": node, "heading": heading, "since": since}
     if vehicle is not None:
         body["vehicle"] = _body(vehicle)
+    if movable is not None:
+        body["movable"] = movable
     return _Call("PUT", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}", body=body)
+
+
+def _update_agv(map_id: str, agv_id: str, movable: bool | None) -> _Call:
+    return _Call("PATCH", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
+                 body=_drop_none({"movable": movable}))
 
 
 def _events(map_id: str, last_event_id: int | None) -> tuple[str, dict[str, str]]:
@@ -339,16 +348,19 @@ class AgvClient:
     def delete_map(self, map_id: str) -> None:
         self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}", ok=(204,)))
 
-    def plan_route(self, map_id: str, agv_id: str, start: NodeId, goal: NodeId,
+    def plan_route(self, map_id: str, agv_id: str, start: NodeId | None, goal: NodeId,
                    start_time: float | None = None,
                    start_heading: Heading | _Unset | None = UNSET,
                    algorithm: Literal["sipp", "paper"] = "sipp",
                    heuristic: Literal["exact", "paper", "manhattan", "euclidean"] = "exact",
                    dry_run: bool = False, replan: bool = False,
-                   vehicle: VehicleCreate | Mapping[str, Any] | None = None) -> RoutePublic:
+                   vehicle: VehicleCreate | Mapping[str, Any] | None = None
+                   ) -> RouteCommitted:
+        """The route, and (`made_way`) the idle AGVs' routes moved out of its way; `start`
+        None: where the known AGV stands."""
         return self._get(_plan_route(map_id, agv_id, start, goal, start_time, start_heading,
                                      algorithm, heuristic, dry_run, replan, vehicle),
-                         RoutePublic)
+                         RouteCommitted)
 
     def plan_route_batch(self, map_id: str, body: RouteBatchCreate | Mapping[str, Any]
                          ) -> RouteBatchPublic:
@@ -407,8 +419,15 @@ class AgvClient:
 
     def set_agv_idle(self, map_id: str, agv_id: str, node: NodeId,
                      heading: Heading | None = None, since: float | None = None,
-                     vehicle: VehicleCreate | Mapping[str, Any] | None = None) -> AgvPublic:
-        return self._get(_idle(map_id, agv_id, node, heading, since, vehicle), AgvPublic)
+                     vehicle: VehicleCreate | Mapping[str, Any] | None = None,
+                     movable: bool | None = None) -> AgvPublic:
+        return self._get(_idle(map_id, agv_id, node, heading, since, vehicle, movable),
+                         AgvPublic)
+
+    def update_agv(self, map_id: str, agv_id: str, movable: bool | None = None
+                   ) -> AgvPublic:
+        """PATCH: the AGV's attributes (None: unchanged)."""
+        return self._get(_update_agv(map_id, agv_id, movable), AgvPublic)
 
     def remove_agv(self, map_id: str, agv_id: str) -> None:
         self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
@@ -498,7 +517,8 @@ class AsyncAgvClient:
     async def delete_map(self, map_id: str) -> None:
         await self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}", ok=(204,)))
 
-    async def plan_route(self, map_id: str, agv_id: str, start: NodeId, goal: NodeId,
+    async def plan_route(self, map_id: str, agv_id: str, start: NodeId | None,
+                         goal: NodeId,
                          start_time: float | None = None,
                          start_heading: Heading | _Unset | None = UNSET,
                          algorithm: Literal["sipp", "paper"] = "sipp",
@@ -506,11 +526,11 @@ class AsyncAgvClient:
                                             "euclidean"] = "exact",
                          dry_run: bool = False, replan: bool = False,
                          vehicle: VehicleCreate | Mapping[str, Any] | None = None
-                         ) -> RoutePublic:
+                         ) -> RouteCommitted:
         return await self._get(_plan_route(map_id, agv_id, start, goal, start_time,
                                            start_heading, algorithm, heuristic, dry_run,
                                            replan, vehicle),
-                               RoutePublic)
+                               RouteCommitted)
 
     async def plan_route_batch(self, map_id: str,
                                body: RouteBatchCreate | Mapping[str, Any]
@@ -571,10 +591,15 @@ class AsyncAgvClient:
 
     async def set_agv_idle(self, map_id: str, agv_id: str, node: NodeId,
                            heading: Heading | None = None, since: float | None = None,
-                           vehicle: VehicleCreate | Mapping[str, Any] | None = None
-                           ) -> AgvPublic:
-        return await self._get(_idle(map_id, agv_id, node, heading, since, vehicle),
-                               AgvPublic)
+                           vehicle: VehicleCreate | Mapping[str, Any] | None = None,
+                           movable: bool | None = None) -> AgvPublic:
+        return await self._get(_idle(map_id, agv_id, node, heading, since, vehicle,
+                                     movable), AgvPublic)
+
+    async def update_agv(self, map_id: str, agv_id: str, movable: bool | None = None
+                         ) -> AgvPublic:
+        """PATCH: the AGV's attributes (None: unchanged)."""
+        return await self._get(_update_agv(map_id, agv_id, movable), AgvPublic)
 
     async def remove_agv(self, map_id: str, agv_id: str) -> None:
         await self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",

@@ -24,9 +24,11 @@ def test_sync_client_covers_the_operations() -> None:
         assert agv.get_map("c", geometry=True).nodes
         route = agv.plan_route("c", "A", 1, 4, start_time=0.0, start_heading="E")
         assert isinstance(route, RoutePublic) and route.arrival_time == 3.5
+        assert route.made_way == []
         dry = agv.plan_route("c", "B", 13, 16, start_time=0.0, dry_run=True)
-        assert dry.steps[-1].node == 16 and agv.list_routes("c") == [route]
-        assert agv.get_route("c", "A") == route
+        resource = RoutePublic.model_validate(route.model_dump(exclude={"made_way"}))
+        assert dry.steps[-1].node == 16 and agv.list_routes("c") == [resource]
+        assert agv.get_route("c", "A") == resource
         windows = agv.list_reservations("c", agv_id="A")
         assert [w.node for w in windows] == [1, 2, 3, 4]
         assert agv.list_reservations("c", node=4, start=0.0, end=10.0)[0].agv_id == "A"
@@ -69,6 +71,15 @@ def test_sync_client_covers_the_operations() -> None:
         assert agv.list_closures("c") == [agv.get_closure("c", closure.id)]
         agv.delete_closure("c", closure.id)
         assert agv.list_closures("c") == []
+        # Idle AGVs make way: a movable one on the goal is moved with the request.
+        agv.create_map({"id": "w", "grid": {"rows": 2, "cols": 4}, "idle_agvs": "make_way"})
+        assert agv.set_agv_idle("w", "P", 4, since=0.0).movable is False
+        assert agv.update_agv("w", "P", movable=True).movable is True
+        agv.set_agv_idle("w", "A", 1, heading="E", since=0.0)
+        answer = agv.plan_route("w", "A", None, 4, start_time=0.0)
+        assert answer.start == 1 and [m.agv_id for m in answer.made_way] == ["P"]
+        assert agv.get_route("w", "P").reason == "make_way"
+        agv.delete_map("w")
         agv.delete_map("c")
         with pytest.raises(ApiError) as caught:
             agv.get_map("c")
@@ -118,8 +129,12 @@ def test_async_client() -> None:
             assert len(await agv.list_maps()) == 2
             assert (await agv.get_map("a", geometry=True)).blocked_nodes == []
             route = await agv.plan_route("a", "A", 1, 2, start_time=0.0)
-            assert route.arrival_time == 1.5 and await agv.list_routes("a") == [route]
-            assert await agv.get_route("a", "A") == route
+            resource = RoutePublic.model_validate(route.model_dump(exclude={"made_way"}))
+            assert route.arrival_time == 1.5 and await agv.list_routes("a") == [resource]
+            assert await agv.get_route("a", "A") == resource
+            assert (await agv.set_agv_idle("a", "M", 4, movable=True)).movable is True
+            assert (await agv.update_agv("a", "M", movable=False)).movable is False
+            await agv.remove_agv("a", "M")
             windows = await agv.list_reservations("a")
             assert await agv.get_reservation("a", windows[0].id) == windows[0]
             hold = await agv.create_hold("a", "crew", 4, 0.0, None)
