@@ -112,6 +112,14 @@ class FleetClosures:
             lane_window = LaneWindow(self.table.next_id(), closure.id, arc.lane,
                                      CLOSED_DIRECTION, arc.index, start, stop, -1)
             self.table.add(lane_window)
+            # Traversals of an AGV's earlier route still to come (a timetable map commits
+            # its next route before it has driven this one): the part holds after them.
+            # They are in no route's order any more (`order_part`), so this is their place.
+            behind = max((w.end for w in self.table.lane_windows_from(arc.lane, start,
+                                                                      closure.id)
+                          if self._of_an_earlier_route(w)), default=-math.inf)
+            if start + TIME_EPS < behind:
+                self.table.update(lane_window.id, start=min(behind, stop))
             part = LanePart(arc.lane, ends, lane_window.id)
             closure.lanes.append(part)
             for route in self.routes.values():
@@ -152,10 +160,20 @@ class FleetClosures:
         for w in self.table.node_windows(node=node):
             if w.kind == "closure":
                 continue  # another closure of the node: unordered (dispatch._ordered)
-            if w.hi <= start + TIME_EPS or w.kind != "route" or self._released(w):
+            if w.hi <= start + TIME_EPS or w.kind != "route" or self._released(w) \
+                    or self._of_an_earlier_route(w):
                 assert w.order is not None
                 last = max(last, w.order)
         return last
+
+    def _of_an_earlier_route(self, window: NodeWindow | LaneWindow) -> bool:
+        """A route window its holder's current route does not hold (timetable maps: the
+        AGV's previous route, committed and not yet driven to its end)."""
+        if window.kind != "route" if isinstance(window, NodeWindow) \
+                else window.direction == CLOSED_DIRECTION:
+            return False  # not a route's (another closure's lane part, an idle AGV, a hold)
+        route = self.routes.get(window.holder)
+        return route is None or window.id not in route.window_ids
 
     def _released(self, window: NodeWindow) -> bool:
         route = self.routes.get(window.holder)

@@ -39,3 +39,21 @@ def test_reopening_a_lane_releases_the_route_that_waited_for_it() -> None:
     fl.remove_closure(closure.id)
     reopened = fl.route("A")
     assert reopened.released_until == 4 and reopened.waiting_for == []
+
+
+def test_a_closure_waits_for_the_traversals_of_an_agvs_earlier_route() -> None:
+    """Timetable maps commit an AGV's next route from its goal before it has driven the
+    route there. A closure placed then must not land on that earlier route's windows: a
+    lane part was ordered by the AGVs' current routes only, a node part put the earlier
+    route's unreleased visit after it (both found by the make-way property test)."""
+    from tests.support.properties import table_conflicts
+
+    for nodes, lanes in (([], [(1, 2)]), ([2], [])):
+        fl = fleet(grid_map(3, 3))
+        fl.plan("A", 3, 1, 0.0, None)  # 3 → 2 → 1 (lane 1–2 on [~1.25, ~2.5])
+        fl.plan("A", 1, 1, fl.route("A").arrival_time, None)  # its next route, from there
+        closure = fl.add_closure(nodes, lanes, 0.0, None, "spill")
+        assert table_conflicts(fl) == [], (nodes, lanes)
+        window = fl.table.get(next(iter(closure.nodes.values())) if nodes
+                              else closure.lanes[0].window_id)
+        assert window is not None and window.start > 1.0  # after A has passed
