@@ -208,6 +208,8 @@ class Dispatcher:
             k = nxt
         grew = k > route.released_until
         route.released_until = k
+        if k >= 1 and route.released_at is None:
+            route.released_at = max(self.clock(), route.start_time)
         route.waiting_for = [] if k == last else waits
         if self.model.confirmed:  # released steps are reserved: nothing new before them
             for i in range(k + 1):

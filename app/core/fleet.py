@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -25,6 +26,8 @@ from app.core.errors import (
     LimitReached,
     NoRoute,
     NotFound,
+    PlanningBudgetExceeded,
+    RouteRejected,
     format_span,
 )
 from app.core.events import EventLog
@@ -32,7 +35,7 @@ from app.core.execution import ExecutionModel, StepBounds, WindowColumns, retime
 from app.core.fleet_closures import FleetClosures
 from app.core.graph import NodeId, WarehouseMap
 from app.core.heuristics import HeuristicCache
-from app.core.journal import NO_JOURNAL, Journal, route_record
+from app.core.journal import NO_JOURNAL, Journal, route_from_record, route_record
 from app.core.kinematics import VehicleProfile
 from app.core.make_way import MakeWayPlan, MakeWayPolicy, Standing, plan_make_way
 from app.core.native_arrays import map_arrays
@@ -732,7 +735,8 @@ class Fleet(FleetClosures):
 
     # -- reports ---------------------------------------------------------------------------
     def report(self, agv_id: str, node: NodeId, time: float | None = None,
-               step: int | None = None) -> Report:
+               step: int | None = None, expired: list[dict[str, Any]] | None = None
+               ) -> Report:
         """The AGV reached `node` (step `step` of its route) at `time`: the windows it has
         left are freed, its timetable (and the ones behind it) re-timed if it is late or
         early, and the releases extended."""
@@ -766,7 +770,8 @@ class Fleet(FleetClosures):
             if route.cancelled and k == len(route.steps) - 1:
                 self._park_idle(route)
             self.dispatch.release_all()
-            self._record("report", agv=agv_id, node=node, time=time, step=k)
+            self._record("report", agv=agv_id, node=node, time=time, step=k,
+                         **self._expire_make_way(expired))
             return Report(agv_id, route.steps[k].node, time, late, released, retimed,
                           route.snapshot())
 
@@ -797,7 +802,8 @@ class Fleet(FleetClosures):
             )
         return ahead[0]
 
-    def report_time(self, agv_id: str, at_time: float) -> Report:
+    def report_time(self, agv_id: str, at_time: float,
+                    expired: list[dict[str, Any]] | None = None) -> Report:
         """The AGV's clock reads `at_time` (it says nothing of where it is): the map's
         clock moves; on timetable maps the AGV's windows that ended by then are freed (v1).
         """
@@ -820,7 +826,8 @@ class Fleet(FleetClosures):
             self.events.append("progress", {"agv_id": agv_id, "time": at_time,
                                             "released": released})
             self.dispatch.release_all()
-            self._record("report_time", agv=agv_id, time=at_time)
+            self._record("report_time", agv=agv_id, time=at_time,
+                         **self._expire_make_way(expired))
             return Report(agv_id, None, at_time, 0.0, released, [], route.snapshot())
 
     def _free_passed(self, route: Route) -> int:
@@ -845,7 +852,8 @@ class Fleet(FleetClosures):
                 count += 1
         return count
 
-    def delay(self, agv_id: str, node: NodeId | None, until: float | None) -> Report:
+    def delay(self, agv_id: str, node: NodeId | None, until: float | None,
+              expired: list[dict[str, Any]] | None = None) -> Report:
         """The AGV stands at `node` (its last reported one by default, or a later released
         step it stopped at) and cannot leave before `until` (None: broken down, it holds
         the node with no end). Its timetable and every one behind it are re-timed."""
@@ -883,17 +891,52 @@ class Fleet(FleetClosures):
                 route.steps[k].node], "until": until})
             self._announce(retimed)
             self.dispatch.release_all()
-            self._record("delay", agv=agv_id, node=node, until=until)
+            self._record("delay", agv=agv_id, node=node, until=until,
+                         **self._expire_make_way(expired))
             return Report(agv_id, route.steps[k].node, None if now == -math.inf else now,
                           late, released, retimed, route.snapshot())
 
-    def advance_clock(self, at_time: float) -> float:
+    def advance_clock(self, at_time: float,
+                      expired: list[dict[str, Any]] | None = None) -> float:
         """A heartbeat: the map's clock moves to `at_time` (never back)."""
         with self._lock:
             self._advance_clock(float(at_time))
             self.dispatch.release_all()
-            self._record("clock", time=float(at_time))
+            self._record("clock", time=float(at_time), **self._expire_make_way(expired))
             return self.map_time
+
+    def _expire_make_way(self, recorded: list[dict[str, Any]] | None = None
+                         ) -> dict[str, Any]:
+        """Confirmed maps, after the clock moved: a make-way route with no report
+        `make_way_timeout` s after its step 1 was released is cut back at its
+        `released_until` step (as a cancel is: its AGV may be on its way), and the route it
+        made way for is re-planned from its own `released_until` step (left as it is where
+        that fails). Returns what to record with the operation (`expired`), so that a
+        replay cuts and re-commits the same (`recorded`), never searching again."""
+        if recorded is not None:
+            for item in recorded:
+                self._cut(self._route_of(item["agv"]))
+                if item["replanned"] is not None:
+                    self._recommit_replan(route_from_record(item["for"], item["replanned"]))
+            return {"expired": recorded}
+        if not self.confirmed or not self.make_way.on:
+            return {}
+        done: list[dict[str, Any]] = []
+        for route in sorted(self.routes.values(), key=lambda r: r.agv_id):
+            if route.reason != "make_way" or route.cancelled or route.reported > 0 \
+                    or route.released_at is None \
+                    or self.map_time < route.released_at + self.make_way.timeout - TIME_EPS:
+                continue
+            self._cut(route)
+            replanned = None
+            waiting = self.routes.get(route.for_agv or "")
+            if waiting is not None and not waiting.cancelled \
+                    and waiting.reported < len(waiting.steps) - 1:
+                # Where no way is found it waits (or stays blocked) where it is.
+                with contextlib.suppress(NoRoute, PlanningBudgetExceeded, RouteRejected):
+                    _, replanned = self._replan_route(waiting.agv_id)
+            done.append({"agv": route.agv_id, "for": route.for_agv, "replanned": replanned})
+        return {"expired": done} if done else {}
 
     def _advance_clock(self, at_time: float) -> None:
         if not math.isfinite(at_time):

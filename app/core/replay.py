@@ -56,13 +56,13 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
     elif op == "route.release":
         fleet.release_route(a["agv"])
     elif op == "report":
-        fleet.report(a["agv"], a["node"], a["time"], a["step"])
+        fleet.report(a["agv"], a["node"], a["time"], a["step"], a.get("expired"))
     elif op == "report_time":
-        fleet.report_time(a["agv"], a["time"])
+        fleet.report_time(a["agv"], a["time"], a.get("expired"))
     elif op == "delay":
-        fleet.delay(a["agv"], a["node"], a["until"])
+        fleet.delay(a["agv"], a["node"], a["until"], a.get("expired"))
     elif op == "clock":
-        fleet.advance_clock(a["time"])
+        fleet.advance_clock(a["time"], a.get("expired"))
     elif op == "idle":
         vehicle = a.get("vehicle")
         fleet.set_idle(a["agv"], a["node"], a["heading"], a["since"],

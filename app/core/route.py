@@ -79,6 +79,9 @@ class Route:
     #: the way of `for_agv`'s request; make_way.py).
     reason: str = "request"
     for_agv: str | None = None
+    #: When its step 1 was released (the map's clock, or its start time if later): a
+    #: make-way route's timeout counts from there.
+    released_at: float | None = None
 
     def snapshot(self) -> Route:
         """A copy that later changes (re-timing, release) leave as it is, for readers

@@ -264,3 +264,38 @@ def test_an_agv_on_its_way_is_bound() -> None:
     with pytest.raises(AgvBound):
         fl.request_route("P", 3, 1, start_time=0.0)
     assert math.isfinite(fl.routes["P"].arrival_time)
+
+
+def test_an_unreported_make_way_route_times_out_on_confirmed_maps() -> None:
+    """No report `make_way_timeout` s after its step 1 was released: the make-way route is
+    cut at its released step (the AGV may be on its way) and the waiting route is
+    re-planned from its own released step; a replay does the same without searching."""
+    journal = Journal()
+    execution = ExecutionModel.build("confirmed", UNIT, None, 1)  # release one step ahead
+    policy = MakeWayPolicy("make_way", timeout=10.0)
+    # A second way round: row 3 open too, joined to row 1 at columns 1 and 7.
+    free = {1, 2, 3, 4, 5, 6, 7, 8, 14, 15, 16, 17, 18, 19, 20, 21, 11}
+    wmap = grid_map(3, 7, blocked_nodes=[n for n in range(1, 22) if n not in free])
+    fl = Fleet("t", wmap, UNIT, CACHE, execution=execution, journal=journal, make_way=policy)
+    fl.set_idle("P", 3, "E", since=0.0, movable=True)
+    fl.advance_clock(0.0)
+    answer = fl.request_route("A", 1, 7, start_time=0.0, start_heading="E")
+    assert [r.agv_id for r in answer.made_way] == ["P"]
+    moved = fl.routes["P"]
+    assert moved.released_until >= 1 and moved.released_at == 0.0
+    fl.advance_clock(9.0)  # not yet
+    assert not fl.routes["P"].cancelled
+    fl.advance_clock(10.0)
+    p = fl.routes["P"]
+    assert p.cancelled and nodes(fl, p) == [3, 4]  # it may be on its way to 4: stays there
+    a = fl.routes["A"]
+    assert a.reason == "replan" and not any(w.agv_id == "P" for w in a.waiting_for)
+    rest = nodes(fl, a)[a.released_until + 1:]
+    assert 3 not in rest and 4 not in rest and 21 in rest  # around P, by row 3
+    ops = [op for op, args in journal.ops if "expired" in args]
+    assert ops == ["clock"]
+    again = Fleet("t", wmap, UNIT, CACHE, execution=execution, make_way=policy)
+    for op, args in journal.ops:
+        apply(again, op, args)
+    assert state_of(again) == state_of(fl)
+    check(fl)
