@@ -592,3 +592,71 @@ def test_page_shows_a_pending_closure_until_it_is_active(server: str, browser: A
     assert "active" in row.inner_text() and "waits for" not in row.inner_text()
     assert console.errors == [], console.errors
     ctx.close()
+
+
+# -- idle AGVs make way -------------------------------------------------------------------------
+def test_page_shows_make_way_routes_and_toggles_movable(server: str, browser: Any) -> None:
+    """Issue 21 in the page: on a map whose idle AGVs make way, the header says so and the
+    no-parking nodes are marked; P stands idle on the goal of A's route. P's Movable switch,
+    worked by the keyboard, reaches the service (PATCH); then A's route, planned through the
+    form, moves P out of the way: the answer and the toast say whom it moved, and P's route
+    is listed, drawn (dotted, with a tooltip) and logged as "making way for A"."""
+    base = f"{server}/v1/maps/hall-way"
+    httpx.post(f"{server}/v1/maps", json={"id": "hall-way", "grid": {"rows": 4, "cols": 6},
+                                          "idle_agvs": "make_way", "no_parking": [5, 12]}
+               ).raise_for_status()
+    httpx.put(f"{base}/agvs/P", json={"node": 6, "heading": "W", "since": 0.0}
+              ).raise_for_status()
+    ctx, page, console = open_page(browser, f"{server}/#map=hall-way")
+    wait_ready(page)
+    assert "idle AGVs make way" in page.inner_text("#map-meta")
+    assert page.locator("#layer-static path.no-parking").count() == 1
+
+    # P's switch: off, as the service says; Tab to it and Enter turns it on there.
+    switch = '#routes .agv-row[data-agv="P"] [data-act="movable"]'
+    page.wait_for_selector(switch)
+    assert page.get_attribute(switch, "aria-pressed") == "false"
+    page.focus('#routes .agv-row[data-agv="P"] [data-act="remove"]')
+    page.keyboard.press("Shift+Tab")
+    assert page.evaluate("document.activeElement.dataset.act") == "movable"
+    page.keyboard.press("Enter")
+    page.wait_for_selector(f'{switch}[aria-pressed="true"]')
+    assert httpx.get(f"{base}/agvs/P").json()["movable"] is True
+    assert page.evaluate("document.activeElement.dataset.act") == "movable"  # focus kept
+
+    # A's route to P's node, through the form: P makes way.
+    page.fill("#f-agv", "A")
+    page.fill("#f-start", "1")
+    page.fill("#f-goal", "6")
+    page.fill("#f-time", "0")
+    page.click("#f-submit")
+    page.wait_for_selector(".result--ok", timeout=10_000)
+    result = page.inner_text("#form-result")
+    assert "Route committed for A" in result, result
+    moved = httpx.get(f"{base}/routes/P").json()
+    assert moved["reason"] == "make_way" and moved["for_agv"] == "A"
+    parked = moved["steps"][-1]["node"]
+    assert parked not in (5, 6, 12), moved  # off A's way, not at a no-parking node
+    assert f"Moved 1 AGV out of the way: P 6 → {parked}" in result, result
+    assert "moved 1 AGV out of the way: P" in (page.text_content("#toast") or "")
+
+    row = page.locator('#routes .agv-row[data-agv="P"]')
+    page.wait_for_selector('#routes .agv-row[data-agv="P"] .tag--makeway')
+    assert row.locator(".tag--makeway").inner_text() == "making way for A"
+    assert row.locator(".tag--idle").count() == 0  # its idle window went with the move
+    group = '#layer-routes g.route[data-agv="P"]'
+    page.wait_for_selector(f'{group}[data-reason="make_way"] path.route-makeway',
+                           state="attached")
+    assert "making way for A" in (page.text_content(f"{group} > title") or "")
+    assert page.locator('#layer-routes g.route[data-agv="A"] path.route-makeway').count() == 0
+    page.wait_for_selector('#events li[data-type="route.committed"] >> text=making way for A',
+                           state="attached", timeout=10_000)
+    set_time(page, 1.5)
+    page.screenshot(path=str(ARTIFACTS / "web-make-way.png"))
+
+    # Parked where it made way, P stays movable; the switch turns it off at the service.
+    page.click(switch)
+    page.wait_for_selector(f'{switch}[aria-pressed="false"]')
+    assert httpx.get(f"{base}/agvs/P").json()["movable"] is False
+    assert console.errors == [], console.errors
+    ctx.close()

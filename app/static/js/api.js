@@ -22,7 +22,7 @@ async function readBody(res) {
 }
 
 /**
- * @param {'GET' | 'POST' | 'PUT' | 'DELETE'} method
+ * @param {'GET' | 'POST' | 'PUT' | 'PATCH' | 'DELETE'} method
  * @param {string} path relative to the page
  * @param {unknown} [body] sent as JSON
  * @returns {Promise<ApiResult>}

@@ -1,6 +1,7 @@
 // @ts-check
-/* format — how values are shown: times, spans, headings, AGV colours, waits and problems
- * as words, HTML escaping. Pure functions (no DOM), so `node --test` can import them. */
+/* format — how values are shown: times, spans, headings, AGV colours, waits, why a route
+ * was planned and problems as words, HTML escaping. Pure functions (no DOM), so
+ * `node --test` can import them. */
 
 /** @typedef {import('./types.js').Wait} Wait */
 /** @typedef {import('./types.js').ApiResult} ApiResult */
@@ -114,6 +115,26 @@ export function waitText(w) {
     : (w.hold_id !== undefined ? `hold ${w.hold_id}` : (w.closure_id !== undefined ? `closure ${w.closure_id}` : '?'));
   const where = w.node !== undefined ? `node ${w.node}` : (w.lane ? `lane ${w.lane[0]}–${w.lane[1]}` : '');
   return `${who}${where ? ` at ${where}` : ''}`;
+}
+
+/** Why a route was planned, in words; '' for a plain route request (most routes, so the
+ *  page says nothing then): "making way for A", "re-planned".
+ *  @param {{ reason?: string, for_agv?: string | null }} rt */
+export function reasonText(rt) {
+  if (rt.reason === 'make_way') return rt.for_agv ? `making way for ${rt.for_agv}` : 'making way';
+  if (rt.reason === 'replan') return 're-planned';
+  return '';
+}
+
+/** The make-way routes of a route request's answer, in words: "moved 2 AGVs out of the
+ *  way: P, Q" (`each` says more of each than its id); '' when none moved. A dry run says
+ *  what it would do.
+ *  @param {import('./types.js').Route[] | undefined} made
+ *  @param {{ dry?: boolean, each?: (m: import('./types.js').Route) => string }} [opts] */
+export function madeWayText(made, { dry = false, each = (m) => m.agv_id } = {}) {
+  if (!made || !made.length) return '';
+  const n = made.length;
+  return `${dry ? 'would move' : 'moved'} ${n} AGV${n === 1 ? '' : 's'} out of the way: ${made.map(each).join(', ')}`;
 }
 
 /** A refused request in words: a title from its problem type or status, the detail, and

@@ -7,11 +7,12 @@
  * The web view: plain JS modules + SVG, no build step, no external resources. It talks to
  * the REST contract (v1), with URLs relative to the page (api.js):
  *   GET  v1/maps, v1/maps/{id}?include=geometry, v1/maps/{id}/routes, …/reservations
- *   GET  v1/maps/{id}/closures
+ *   GET  v1/maps/{id}/closures, …/agvs
  *   POST v1/maps/{id}/routes, …/agvs/{agv}/progress, …/agvs/{agv}/delay, …/reservations, …/closures
+ *   PATCH v1/maps/{id}/agvs/{agv} (its `movable`)
  *   DELETE v1/maps/{id}/routes/{agv}, …/agvs/{agv}, …/reservations/{rid}, …/closures/{cid}
  *   GET  v1/maps/{id}/events (Server-Sent Events: live.js)
- * The modules: format, geometry, motion, windows, closures (pure, tested with `node --test`); store
+ * The modules: format, geometry, motion, windows, closures, movable (pure, tested with `node --test`); store
  * (the state and every change to it); api, sync, live (the service); view/* (the DOM).
  * The views never call each other's redraws: they change the store and notify it, and
  * this module, which knows them all, draws. */

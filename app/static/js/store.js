@@ -12,6 +12,8 @@ import { buildGeometry } from './geometry.js';
 import { WindowStore } from './windows.js';
 
 /** @typedef {import('./types.js').Route} Route */
+/** @typedef {import('./types.js').RouteCommitted} RouteCommitted */
+/** @typedef {import('./types.js').Agv} Agv */
 /** @typedef {import('./types.js').TimeWindow} TimeWindow */
 /** @typedef {import('./types.js').Closure} Closure */
 /** @typedef {import('./types.js').MapResource} MapResource */
@@ -28,6 +30,7 @@ const S = {
   map: null,
   geo: null,
   routes: new Map(),
+  movable: new Set(),
   windows: new WindowStore(),
   closures: new ClosureStore(),
   idx: null,
@@ -80,7 +83,7 @@ export function setMaps(maps) { S.maps = maps; }
 export function beginMapLoad(id) {
   S.loadSeq += 1;
   S.mapId = id;
-  S.routes = new Map(); S.windows.clear(); S.closures.clear(); S.idx = null;
+  S.routes = new Map(); S.movable = new Set(); S.windows.clear(); S.closures.clear(); S.idx = null;
   S.selNode = null; S.selAgv = null; S.preview = null; S.progressOpen = null; S.delayOpen = null;
   S.lastEventId = null;
   return S.loadSeq;
@@ -92,18 +95,39 @@ export function setMap(m) {
   S.geo = buildGeometry(m);
 }
 
-/** Replace routes, windows (and closures, when given) with a snapshot of the service's.
- *  @param {Route[]} routes @param {TimeWindow[]} windows @param {Closure[]} [closures] */
-export function setSnapshot(routes, windows, closures) {
+/** Replace routes, windows (and closures and AGVs, when given) with a snapshot of the
+ *  service's.
+ *  @param {Route[]} routes @param {TimeWindow[]} windows @param {Closure[]} [closures]
+ *  @param {Agv[]} [agvs] */
+export function setSnapshot(routes, windows, closures, agvs) {
   S.routes = new Map(routes.map((rt) => [rt.agv_id, rt]));
   S.windows.clear();
   for (const w of windows) S.windows.set(w.id, w);
   if (closures) { S.closures.clear(); for (const c of closures) S.closures.set(c); }
+  if (agvs) S.movable = new Set(agvs.filter((a) => a.movable).map((a) => a.agv_id));
 }
 
 // ---- routes and windows --------------------------------------------------------------------
 /** @param {Route} rt */
 export function setRoute(rt) { S.routes.set(rt.agv_id, rt); }
+
+/** A route request's answer: its route and the make-way routes committed with it, taken in
+ *  as their `route.committed` events would be (each route without `made_way`, as GET
+ *  …/routes/{agv} answers it). Returns the AGVs whose windows changed: the caller re-reads
+ *  them (the idle window of an AGV that made way is gone).
+ *  @param {RouteCommitted} answer @returns {string[]} */
+export function setCommitted(answer) {
+  const { made_way: made = [], ...rt } = answer;
+  for (const m of made) setRoute(m);
+  setRoute(rt);
+  return [rt.agv_id, ...made.map((m) => m.agv_id).filter((a) => a !== rt.agv_id)];
+}
+
+/** An AGV resource (an answer of PATCH or PUT …/agvs, an `agv.idle` event): what the page
+ *  keeps of it, its `movable`.  @param {Agv} agv */
+export function setAgv(agv) {
+  if (agv.movable) S.movable.add(agv.agv_id); else S.movable.delete(agv.agv_id);
+}
 
 /** The route is gone (released, or the AGV is idle now); its windows stay until re-read.
  *  @param {string} agv */
@@ -112,6 +136,7 @@ export function dropRoute(agv) { S.routes.delete(agv); }
 /** The AGV is gone with its route and every window it held.  @param {string} agv */
 export function dropAgv(agv) {
   S.routes.delete(agv);
+  S.movable.delete(agv);
   S.windows.deleteAgv(agv);
 }
 
@@ -165,8 +190,11 @@ export function applyEvent(type, data) {
       if (data && data.steps) setRoute(data);
       return { agvs: windowsOf, full: false };
     case 'route.released':
-    case 'agv.idle':
       if (agv !== undefined) dropRoute(agv);
+      return { agvs: windowsOf, full: false };
+    case 'agv.idle': // the AGV resource: idle now, and whether it is movable
+      if (agv !== undefined) dropRoute(agv);
+      if (agv !== undefined && typeof data.movable === 'boolean') setAgv(data);
       return { agvs: windowsOf, full: false };
     case 'agv.removed':
       if (agv !== undefined) dropAgv(agv);

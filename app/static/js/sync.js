@@ -1,25 +1,26 @@
 // @ts-check
-/* sync — read the shown map's routes, windows and closures from the service into the store: all of
- * them (a snapshot), or those of some AGVs after a change. The callers notify. */
+/* sync — read the shown map's routes, windows, closures and AGVs from the service into the
+ * store: all of them (a snapshot), or those of some AGVs after a change. The callers notify. */
 
 import { api, enc, mapPath } from './api.js';
 import { replaceWindowsOf, setRoute, setSnapshot, state } from './store.js';
 import { toastProblem } from './view/toast.js';
 
-/** Replace routes, windows and closures with the service's. False when they could not be
- *  read, or another map was chosen meanwhile (`seq` is the load it belongs to).
+/** Replace routes, windows, closures and what the page keeps of the AGVs (their `movable`)
+ *  with the service's. False when they could not be read, or another map was chosen
+ *  meanwhile (`seq` is the load it belongs to).
  *  @param {number} [seq] @returns {Promise<boolean>} */
 export async function loadState(seq = state.loadSeq) {
-  const [routes, res, cls] = await Promise.all([api('GET', mapPath('/routes')), api('GET', mapPath('/reservations')),
-    api('GET', mapPath('/closures'))]);
+  const [routes, res, cls, agvs] = await Promise.all([api('GET', mapPath('/routes')), api('GET', mapPath('/reservations')),
+    api('GET', mapPath('/closures')), api('GET', mapPath('/agvs'))]);
   if (seq !== state.loadSeq) return false;
-  const failed = [routes, res, cls].find((r) => !r.ok);
+  const failed = [routes, res, cls, agvs].find((r) => !r.ok);
   if (failed) {
     toastProblem('Could not load the map state', failed);
     return false;
   }
   setSnapshot((routes.data && routes.data.items) || [], (res.data && res.data.items) || [],
-    (cls.data && cls.data.items) || []);
+    (cls.data && cls.data.items) || [], (agvs.data && agvs.data.items) || []);
   return true;
 }
 

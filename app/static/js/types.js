@@ -19,11 +19,27 @@
  */
 
 /**
- * A route resource.
+ * A route resource. `reason`: why it was planned — a route request, a re-plan, or
+ * `make_way`: an idle AGV moved out of the way of `for_agv`'s request (maps with
+ * `idle_agvs: make_way`).
  * @typedef {{ agv_id: string, start_time: number, arrival_time: number, steps: Step[],
  *   start_heading?: string | number | null, released_until?: number | null,
  *   waiting_for?: Wait[], blocked?: { step: number, by?: Wait | null } | null,
- *   cancelled?: boolean, stats?: Record<string, any> }} Route
+ *   cancelled?: boolean, stats?: Record<string, any>,
+ *   reason?: 'request' | 'replan' | 'make_way' | string, for_agv?: string | null }} Route
+ */
+
+/**
+ * A route request's answer (`POST …/routes`): the route, and the make-way routes committed
+ * with it (each also announced by its own `route.committed` event).
+ * @typedef {Route & { made_way?: Route[] }} RouteCommitted
+ */
+
+/**
+ * An AGV resource (`GET …/agvs`): idle at `node`, or routed and bound to its goal `node`.
+ * `movable`: the service may move it out of another's way while it stands idle.
+ * @typedef {{ agv_id: string, state: 'idle' | 'routed' | string, node: NodeId,
+ *   since?: number | null, movable?: boolean }} Agv
  */
 
 /**
@@ -53,7 +69,9 @@
  * A map resource as `GET v1/maps/{id}?include=geometry` answers it.
  * @typedef {{ id: string, kind: 'grid' | 'graph', node_count: number, arc_count: number,
  *   rows?: number | null, cols?: number | null, spacing?: number | null, vehicle: Vehicle,
- *   execution?: string, nodes?: { id: NodeId, x: number, y: number }[] | null,
+ *   execution?: string, idle_agvs?: 'hold' | 'make_way' | string, no_parking?: NodeId[],
+ *   make_way_depth?: number, make_way_timeout?: number,
+ *   nodes?: { id: NodeId, x: number, y: number }[] | null,
  *   arcs?: { from: NodeId, to: NodeId, length: number, two_way: boolean }[] | null,
  *   blocked_nodes?: number[] | null }} MapResource
  */
@@ -94,6 +112,7 @@
  * @property {MapResource | null} map its resource, with geometry
  * @property {Geometry | null} geo what it is drawn from; null when it has no nodes
  * @property {Map<string, Route>} routes agv_id → route
+ * @property {Set<string>} movable the AGVs the service may move out of the way (`movable`)
  * @property {import('./windows.js').WindowStore} windows reservation id → window, indexed
  * @property {import('./closures.js').ClosureStore} closures closure id → closure, indexed by node and lane
  * @property {Index | null} idx derived from routes and windows by reindex()

@@ -5,7 +5,7 @@ import { describe, test } from 'node:test';
 
 import {
   agvColour, agvSlot, byNatural, esc, fmtDuration, fmtSpan, fmtStart, fmtT, fmtTick, headingDeg,
-  niceStep, problemText, turnDelta, waitText,
+  madeWayText, niceStep, problemText, reasonText, turnDelta, waitText,
 } from '../../../app/static/js/format.js';
 
 describe('fmtT: a time in seconds', () => {
@@ -130,5 +130,25 @@ describe('words', () => {
   test('HTML escaping', () => {
     assert.equal(esc(`<b class="x">Tom & 'Jerry'</b>`), '&lt;b class=&quot;x&quot;&gt;Tom &amp; &#39;Jerry&#39;&lt;/b&gt;');
     assert.equal(esc(12), '12');
+  });
+});
+
+describe('why a route was planned, and whom a request moved (idle AGVs make way)', () => {
+  test('a make-way route names the AGV it made way for; a re-plan says so; a request nothing', () => {
+    assert.equal(reasonText({ reason: 'make_way', for_agv: 'A' }), 'making way for A');
+    assert.equal(reasonText({ reason: 'make_way', for_agv: null }), 'making way');
+    assert.equal(reasonText({ reason: 'replan', for_agv: null }), 're-planned');
+    assert.equal(reasonText({ reason: 'request', for_agv: null }), '');
+    assert.equal(reasonText({}), ''); // a route from a service without the field
+  });
+  test("a request's made_way in words: how many, and who; dry runs say what they would do", () => {
+    assert.equal(madeWayText([{ agv_id: 'P' }]), 'moved 1 AGV out of the way: P');
+    assert.equal(madeWayText([{ agv_id: 'Q' }, { agv_id: 'P' }]), 'moved 2 AGVs out of the way: Q, P');
+    assert.equal(madeWayText([{ agv_id: 'P' }], { dry: true }), 'would move 1 AGV out of the way: P');
+    const where = (m) => `${m.agv_id} ${m.steps[0].node} → ${m.steps[m.steps.length - 1].node}`;
+    assert.equal(madeWayText([{ agv_id: 'P', steps: [{ node: 6 }, { node: 12 }, { node: 18 }] }], { each: where }),
+      'moved 1 AGV out of the way: P 6 → 18');
+    assert.equal(madeWayText([]), '');
+    assert.equal(madeWayText(undefined), '');
   });
 });

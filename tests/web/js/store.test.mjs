@@ -5,8 +5,8 @@ import { beforeEach, describe, test } from 'node:test';
 
 import {
   applyEvent, beginMapLoad, dropAgv, dropClosure, notify, reindex, replaceWindowsOf, selectNode,
-  setClosing, setClosure, setMap, setPreview, setRoute, setSnapshot, setTime, state, subscribe,
-  toggleDelay, toggleProgress,
+  setAgv, setClosing, setClosure, setCommitted, setMap, setPreview, setRoute, setSnapshot, setTime,
+  state, subscribe, toggleDelay, toggleProgress,
 } from '../../../app/static/js/store.js';
 
 /** A 2 × 3 grid as `GET v1/maps/{id}?include=geometry` answers it (node 5 blocked). */
@@ -328,6 +328,79 @@ describe('store', () => {
       stop();
       notify('action');
       assert.deepEqual(heard, ['event', 'time']);
+    });
+  });
+
+  describe('idle AGVs make way', () => {
+    const agv = (id, movable, st = 'idle', node = 1) => ({ agv_id: id, map_id: 'g', state: st, node, heading: null,
+      since: 0, reservation_id: `idle-${id}`, movable });
+    /** P's make-way route, out of the way of A's request. */
+    const makeWay = (agv2, nodes, forAgv) => ({ ...route(agv2, nodes), reason: 'make_way', for_agv: forAgv });
+
+    test('movable comes with the snapshot of the AGVs; a snapshot without them keeps it; a new map forgets it', () => {
+      setSnapshot([], [idle('P', 3), idle('Q', 6)], [], [agv('P', true, 'idle', 3), agv('Q', false, 'idle', 6)]);
+      assert.deepEqual([...state.movable], ['P']);
+      setSnapshot([], [idle('P', 3)]);
+      assert.deepEqual([...state.movable], ['P']);
+      setSnapshot([], [], [], []);
+      assert.equal(state.movable.size, 0);
+      setAgv(agv('P', true));
+      beginMapLoad('other');
+      assert.equal(state.movable.size, 0);
+    });
+
+    test("an AGV resource (PATCH's answer) sets or clears it, for that AGV only", () => {
+      setAgv(agv('P', true));
+      setAgv(agv('Q', true, 'routed'));
+      setAgv(agv('P', false));
+      assert.deepEqual([...state.movable], ['Q']);
+    });
+
+    test('agv.idle carries the AGV: its movable with it; agv.removed forgets it', () => {
+      setRoute(route('P', [1, 2]));
+      assert.deepEqual(applyEvent('agv.idle', agv('P', true, 'idle', 2)), { agvs: ['P'], full: false });
+      assert.equal(state.routes.has('P'), false);
+      assert.equal(state.movable.has('P'), true);
+      applyEvent('agv.idle', agv('P', false, 'idle', 2));
+      assert.equal(state.movable.has('P'), false);
+      applyEvent('agv.idle', agv('P', true, 'idle', 2));
+      applyEvent('agv.removed', { agv_id: 'P' });
+      assert.equal(state.movable.has('P'), false);
+    });
+
+    test("a make-way route's event: the route with its reason and for whom, its windows re-read", () => {
+      const p = makeWay('P', [3, 2, 1], 'A');
+      assert.deepEqual(applyEvent('route.committed', p), { agvs: ['P'], full: false });
+      assert.equal(state.routes.get('P').reason, 'make_way');
+      assert.equal(state.routes.get('P').for_agv, 'A');
+    });
+
+    test("a request's answer: its route and the make-way routes, as their events would; their windows to re-read", () => {
+      setSnapshot([], [idle('P', 3), idle('Q', 6)], [], [agv('P', true, 'idle', 3), agv('Q', true, 'idle', 6)]);
+      const q = makeWay('Q', [6, 3, 2], 'A');
+      const p = makeWay('P', [3, 4], 'A');
+      const a = { ...route('A', [1, 2, 3]), reason: 'request', for_agv: null, made_way: [q, p] };
+      assert.deepEqual(setCommitted(a), ['A', 'Q', 'P']);
+      assert.deepEqual([...state.routes.keys()].sort(), ['A', 'P', 'Q']);
+      assert.equal(state.routes.get('Q'), q);
+      assert.equal('made_way' in state.routes.get('A'), false); // as GET …/routes/A answers it
+      assert.deepEqual(state.routes.get('A').steps, a.steps);
+      // The events that follow replace them, with the same fields.
+      applyEvent('route.committed', { ...p });
+      assert.equal(state.routes.get('P').for_agv, 'A');
+      // Nobody moved: the route alone.
+      assert.deepEqual(setCommitted({ ...route('B', [4, 1]), made_way: [] }), ['B']);
+      assert.deepEqual(setCommitted(route('C', [2, 3])), ['C']);
+    });
+
+    test('a make-way AGV is listed like any routed one, and stays movable', () => {
+      setSnapshot([], [idle('P', 3)], [], [agv('P', true, 'idle', 3)]);
+      setCommitted({ ...route('A', [1, 2, 3]), made_way: [makeWay('P', [3, 4], 'A')] });
+      replaceWindowsOf('P', windowsOf(state.routes.get('P'))); // its idle window gone
+      const idx = reindex();
+      assert.deepEqual(idx.agvs, ['A', 'P']);
+      assert.equal(idx.idle.has('P'), false);
+      assert.equal(state.movable.has('P'), true);
     });
   });
 });

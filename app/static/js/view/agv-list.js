@@ -1,14 +1,16 @@
 // @ts-check
 /* view/agv-list — the AGVs of the map (with a route or idle), one row each: what it does at
- * the slider's time, its tags (idle, holds, blocked, waits for), and its buttons: Progress,
- * Delay (delay until, Breakdown, Repaired), Release, Remove. Rows are keyed: a redraw
- * replaces only the rows whose content changed. */
+ * the slider's time, its tags (idle, holds, blocked, waits for; on its route's line why it
+ * was planned: making way for another, re-planned), and its buttons: Progress, Delay (delay
+ * until, Breakdown, Repaired), Release, Remove, and on maps whose idle AGVs make way the
+ * Movable switch. Rows are keyed: a redraw replaces only the rows whose content changed. */
 
 import { api, enc, mapPath } from '../api.js';
-import { agvColour, esc, fmtStart, fmtT, waitText } from '../format.js';
+import { agvColour, esc, fmtStart, fmtT, reasonText, waitText } from '../format.js';
 import { statusText } from '../motion.js';
+import { makesWay, movableRequest } from '../movable.js';
 import {
-  dropAgv, notify, selectAgv, setRoute, state, toggleDelay, toggleProgress,
+  dropAgv, notify, selectAgv, setAgv, setRoute, state, toggleDelay, toggleProgress,
   toggleSelectedAgv,
 } from '../store.js';
 import { refreshAgvs, refreshRoutes } from '../sync.js';
@@ -34,16 +36,25 @@ function agvRowHtml(id) {
   if (rt && rt.blocked) tags += `<span class="tag tag--blocked" title="blocked at step ${rt.blocked.step}${rt.blocked.by ? ` by ${esc(waitText(rt.blocked.by))}` : ''}">blocked</span>`;
   else if (rt && rt.waiting_for && rt.waiting_for.length) tags += `<span class="tag tag--wait">waits for ${esc(waitText(rt.waiting_for[0]))}</span>`;
   if (rt && rt.cancelled) tags += '<span class="tag">cancelled</span>';
+  // Why the route was planned leads its line (the name's line has the buttons beside it).
+  const why = rt ? reasonText(rt) : '';
+  let whyTag = '';
+  if (rt && why) {
+    const title = rt.reason === 'make_way' ? `moved out of the way of ${rt.for_agv || 'another AGV'}'s route, to a free node nearby` : 'its route was planned anew on its way';
+    whyTag = `<span class="tag tag--${rt.reason === 'make_way' ? 'makeway' : 'replan'}" title="${esc(title)}">${esc(why)}</span> `;
+  }
+  // The switch only where it matters: the service moves movable AGVs on make-way maps only.
+  const movable = makesWay(state.map) ? movableButton(state.movable.has(id)) : '';
   let sub; let actions;
   if (rt) {
     const st = rt.steps || [];
     const stops = st.filter((x) => x.tNode).length;
     const released = typeof rt.released_until === 'number' ? ` · released to step ${rt.released_until} of ${st.length - 1}` : '';
-    sub = `${esc(st[0] ? st[0].node : '?')} → ${esc(st.length ? st[st.length - 1].node : '?')} · ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))} · ${st.length} steps, ${stops} stops${released}`;
-    actions = '<button class="btn btn--small" type="button" data-act="progress" title="Mark progress">Progress</button><button class="btn btn--small" type="button" data-act="delay" title="Report a delay or a breakdown">Delay</button><button class="btn btn--small btn--danger" type="button" data-act="release" title="Cancel the route and release its windows">Release</button>';
+    sub = `${whyTag}${esc(st[0] ? st[0].node : '?')} → ${esc(st.length ? st[st.length - 1].node : '?')} · ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))} · ${st.length} steps, ${stops} stops${released}`;
+    actions = movable + '<button class="btn btn--small" type="button" data-act="progress" title="Mark progress">Progress</button><button class="btn btn--small" type="button" data-act="delay" title="Report a delay or a breakdown">Delay</button><button class="btn btn--small btn--danger" type="button" data-act="release" title="Cancel the route and release its windows">Release</button>';
   } else {
     sub = iw ? `idle at node ${esc(iw.node)} since ${esc(fmtStart(iw.start))}` : '';
-    actions = '<button class="btn btn--small btn--danger" type="button" data-act="remove" title="Remove the AGV and release what it holds">Remove</button>';
+    actions = movable + '<button class="btn btn--small btn--danger" type="button" data-act="remove" title="Remove the AGV and release what it holds">Remove</button>';
   }
   let inline = '';
   if (rt && state.progressOpen === id) {
@@ -55,6 +66,14 @@ function agvRowHtml(id) {
     inline += `<div class="inline"><label>until <input type="number" step="any" data-role="delay-until" value="${until}" aria-label="Cannot leave before (s)"></label><button class="btn btn--small btn--primary" type="button" data-act="delay-until" title="It stands at its last reported node and cannot leave before then">Delay</button><button class="btn btn--small btn--danger" type="button" data-act="breakdown" title="It holds its node with no end; routes behind it are blocked">Breakdown</button>${rt.blocked ? '<button class="btn btn--small" type="button" data-act="repaired" title="It can leave from the slider time on">Repaired</button>' : ''}</div>`;
   }
   return `<span class="swatch" style="background:${agvColour(id)}"></span><span class="agv-name">${esc(id)}${tags}</span><span class="agv-actions">${actions}</span><span class="agv-sub">${sub}</span>${rt ? '<span class="agv-status" data-status></span>' : ''}${inline}`;
+}
+
+/** The Movable switch of a row: a toggle button (aria-pressed), so Tab reaches it and
+ *  Enter or Space flips it.  @param {boolean} on */
+function movableButton(on) {
+  const title = on ? 'Movable: the service may move it out of the way while it stands idle or parked (click: keep it where it stands)'
+    : 'Not movable: it keeps its node while it stands idle or parked (click: let the service move it out of the way)';
+  return `<button class="btn btn--small btn--toggle" type="button" data-act="movable" aria-pressed="${on}" title="${esc(title)}">movable</button>`;
 }
 
 /** The list, from state.idx.agvs; also the form's AGV suggestions. */
@@ -171,6 +190,19 @@ async function onAction(act, id, row) {
       toggleProgress(null);
       await refreshAgvs([id]);
       notify('action');
+      break;
+    }
+    case 'movable': {
+      const want = !state.movable.has(id);
+      const req = movableRequest(id, want);
+      const r = await api(req.method, mapPath(req.path), req.body);
+      if (!r.ok) { toastProblem(`Movable ${id}`, r); break; }
+      setAgv(r.data);
+      toast(r.data.movable ? `${id} is movable: the service may move it out of the way` : `${id} is not movable: it keeps its node`);
+      notify('action');
+      // The row was drawn anew: keep the keyboard where it was.
+      const again = /** @type {HTMLElement | null} */ ($('#routes').querySelector(`.agv-row[data-agv="${CSS.escape(id)}"] [data-act="movable"]`));
+      if (again) again.focus();
       break;
     }
     case 'delay':

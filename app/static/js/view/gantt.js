@@ -4,7 +4,7 @@
  * Ctrl+wheel zooms the time axis, Shift+wheel pans it; a click on a row selects the node, a
  * click on the axis sets the time. */
 
-import { agvColour, esc, fmtSpan, fmtT, fmtTick, niceStep } from '../format.js';
+import { agvColour, esc, fmtSpan, fmtT, fmtTick, niceStep, reasonText } from '../format.js';
 import { notify, selectNode, setTime, state } from '../store.js';
 import { $ } from './dom.js';
 
@@ -68,7 +68,9 @@ export function renderGantt() {
       const dim = sel && sel !== w.agv_id ? ' opacity="0.18"' : '';
       const cls = w.kind === 'route' && !w.tNode ? 'g-bar pass' : closed ? 'g-bar closed' : 'g-bar';
       const by = y + 3; const bh = GANTT.rowH - 6;
-      const title = `<title>${closed ? `closed (${esc(w.agv_id)})` : `${esc(w.agv_id)} · ${esc(w.kind)}`} · node ${esc(w.node)}\n${esc(fmtSpan(w.start, w.end))}${w.atime !== null && w.atime !== undefined ? `\nat the node ${esc(fmtT(w.atime))} – ${esc(fmtT(w.dtime))}${w.tNode ? ' (stopped)' : ' (passing)'}` : ''}</title>`;
+      const rtw = w.kind === 'route' ? state.routes.get(w.agv_id) : undefined;
+      const why = rtw ? reasonText(rtw) : '';
+      const title = `<title>${closed ? `closed (${esc(w.agv_id)})` : `${esc(w.agv_id)} · ${esc(w.kind)}${why ? ` (${esc(why)})` : ''}`} · node ${esc(w.node)}\n${esc(fmtSpan(w.start, w.end))}${w.atime !== null && w.atime !== undefined ? `\nat the node ${esc(fmtT(w.atime))} – ${esc(fmtT(w.dtime))}${w.tNode ? ' (stopped)' : ' (passing)'}` : ''}</title>`;
       out.push(`<g${dim} data-node="${esc(key)}"><rect class="${cls}" data-win="${esc(w.id)}" x="${x0.toFixed(1)}" y="${by}" width="${Math.max(1.5, x1 - x0).toFixed(1)}" height="${bh}" rx="2" fill="${col}" stroke="${col}"/>`
         + (w.kind === 'hold' ? `<rect class="g-bar hold" x="${x0.toFixed(1)}" y="${by}" width="${Math.max(1.5, x1 - x0).toFixed(1)}" height="${bh}" rx="2"/>` : '')
         + (closed ? `<rect class="g-bar closure" x="${x0.toFixed(1)}" y="${by}" width="${Math.max(1.5, x1 - x0).toFixed(1)}" height="${bh}" rx="2"/>` : '')

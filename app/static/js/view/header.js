@@ -1,8 +1,9 @@
 // @ts-check
-/* view/header — the top bar: the map picker, the shown map's size and vehicle profile, and
- * the live-updates indicator. */
+/* view/header — the top bar: the map picker, the shown map's size, vehicle profile and
+ * whether its idle AGVs make way, and the live-updates indicator. */
 
 import { esc } from '../format.js';
+import { makesWay } from '../movable.js';
 import { state } from '../store.js';
 import { $, input } from './dom.js';
 
@@ -22,7 +23,8 @@ export function showMapId() {
   if (state.mapId && state.maps.some((m) => m.id === state.mapId)) sel.value = state.mapId;
 }
 
-/** The shown map's size and vehicle profile. */
+/** The shown map's size and vehicle profile; "idle AGVs make way" on maps where they do
+ *  (`hold`, the default, goes unsaid). */
 export function renderMeta() {
   const m = state.map;
   if (!m) return;
@@ -31,7 +33,14 @@ export function renderMeta() {
   const veh = [`v ${v.speed} m/s`, v.acceleration != null ? `a ${v.acceleration}` : 'a ∞',
     v.deceleration != null ? `d ${v.deceleration}` : 'd ∞', `rot ${v.rotation_time} s/90°`,
     `clearance ${v.clearance} s`].join(' · ');
-  $('#map-meta').innerHTML = `<b>${esc(size)}</b> · ${esc(m.node_count)} nodes · ${esc(m.arc_count)} arcs · <span title="vehicle profile">${esc(veh)}</span>`;
+  let way = '';
+  if (makesWay(m)) {
+    const np = m.no_parking || [];
+    const title = `idle_agvs: make_way — movable idle AGVs in a request's way are moved to a free node nearby, at most ${m.make_way_depth ?? 3} per request`
+      + `${np.length ? `; no parking at node${np.length === 1 ? '' : 's'} ${np.slice(0, 20).join(', ')}${np.length > 20 ? ', …' : ''}` : ''}`;
+    way = ` · <span class="meta-makeway" title="${esc(title)}">idle AGVs make way</span>`;
+  }
+  $('#map-meta').innerHTML = `<b>${esc(size)}</b> · ${esc(m.node_count)} nodes · ${esc(m.arc_count)} arcs · <span title="vehicle profile">${esc(veh)}</span>${way}`;
 }
 
 /** The live indicator: 'on', 'wait' (connecting) or 'off', with words.

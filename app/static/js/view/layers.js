@@ -1,11 +1,12 @@
 // @ts-check
 /* view/layers — what is drawn over the map on every change: closures, holds and idle AGVs, the routes
- * (the released part solid, the rest dashed, who waits for whom, where a route is blocked),
+ * (the released part solid, the rest dashed, who waits for whom, where a route is blocked;
+ * a make-way route dotted),
  * the dry-run preview and the selected node's ring. Routes are keyed by AGV: a redraw
  * rebuilds only the ones whose route changed. */
 
 import { closureWhat } from '../closures.js';
-import { agvColour, agvSlot, esc, fmtSpan, fmtStart, fmtT, r3, waitText } from '../format.js';
+import { agvColour, agvSlot, esc, fmtSpan, fmtStart, fmtT, r3, reasonText, waitText } from '../format.js';
 import { nodeXY } from '../geometry.js';
 import { isNow } from '../motion.js';
 import { state } from '../store.js';
@@ -132,17 +133,20 @@ function routeMarkup(rt) {
   const a = steps.length ? nodeXY(state.geo, steps[0].node) : null;
   const b = steps.length ? nodeXY(state.geo, steps[steps.length - 1].node) : null;
   const q = U * 0.2;
-  // Execution: the released part solid, the rest (beyond released_until) dashed.
+  // Execution: the released part solid, the rest (beyond released_until) dashed. A make-way
+  // route (an idle AGV moved out of another's way) dotted, so it does not pass for a request.
   const last = steps.length - 1;
   const ru = typeof rt.released_until === 'number' ? Math.min(rt.released_until, last) : last;
+  const line = rt.reason === 'make_way' ? 'route-line route-makeway' : 'route-line';
   const lines = ru < last
-    ? `<path class="route-line" d="${routePathD(rt, off, 0, ru)}" stroke="${col}" vector-effect="non-scaling-stroke"/>`
-      + `<path class="route-line route-horizon" d="${routePathD(rt, off, ru)}" stroke="${col}" vector-effect="non-scaling-stroke"><title>${esc(rt.agv_id)}: not released beyond step ${ru} (node ${esc(steps[ru].node)})</title></path>`
-    : `<path class="route-line" d="${routePathD(rt, off)}" stroke="${col}" vector-effect="non-scaling-stroke"/>`;
+    ? `<path class="${line}" d="${routePathD(rt, off, 0, ru)}" stroke="${col}" vector-effect="non-scaling-stroke"/>`
+      + `<path class="${line} route-horizon" d="${routePathD(rt, off, ru)}" stroke="${col}" vector-effect="non-scaling-stroke"><title>${esc(rt.agv_id)}: not released beyond step ${ru} (node ${esc(steps[ru].node)})</title></path>`
+    : `<path class="${line}" d="${routePathD(rt, off)}" stroke="${col}" vector-effect="non-scaling-stroke"/>`;
+  const why = reasonText(rt);
   return lines + executionMarks(rt, ru)
     + (a ? `<circle class="route-end" cx="${r3(a[0])}" cy="${r3(a[1])}" r="${r3(U * 0.14)}" fill="${col}" stroke-width="${r3(U * 0.04)}"/>` : '')
     + (b ? `<path class="route-end" d="M${r3(b[0])} ${r3(b[1] - q)}L${r3(b[0] + q)} ${r3(b[1])}L${r3(b[0])} ${r3(b[1] + q)}L${r3(b[0] - q)} ${r3(b[1])}z" fill="${col}" stroke-width="${r3(U * 0.04)}"/>` : '')
-    + `<title>${esc(rt.agv_id)}: ${esc(steps.length ? steps[0].node : '')} → ${esc(steps.length ? steps[steps.length - 1].node : '')}, ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))}</title>`;
+    + `<title>${esc(rt.agv_id)}${why ? ` (${esc(why)})` : ''}: ${esc(steps.length ? steps[0].node : '')} → ${esc(steps.length ? steps[steps.length - 1].node : '')}, ${esc(fmtT(rt.start_time))} – ${esc(fmtT(rt.arrival_time))}</title>`;
 }
 
 /** Who the route waits for (a dotted line from where it must stop to the awaited node) and
@@ -180,6 +184,7 @@ export function drawRoutes() {
       c.sel = sel === c.item.agv_id;
       c.el.setAttribute('class', `route${c.sel ? ' sel' : ''}`);
       c.el.dataset.agv = c.item.agv_id;
+      if (c.item.reason && c.item.reason !== 'request') c.el.dataset.reason = c.item.reason;
       c.el.innerHTML = routeMarkup(c.item);
     }, (c) => {
       const on = sel === c.item.agv_id;

@@ -1,12 +1,13 @@
 // @ts-check
-/* view/map — the map itself: its static layer (cells, lanes, one-way arrows, nodes: a
- * handful of <path>s built once per map), pan and zoom (the viewBox, in the store), sizes
+/* view/map — the map itself: its static layer (cells, lanes, one-way arrows, nodes, the
+ * no-parking nodes of a make-way map: a handful of <path>s built once per map), pan and zoom (the viewBox, in the store), sizes
  * in screen pixels, node ids (only those in view, only when big enough to read), and
  * clicks on nodes (select one, or fill the route form's start/goal) and on nodes and lanes
  * (close one in "Close…" mode; reopen a closed one in any mode). */
 
-import { cellXY, nearestNode, pickAt } from '../geometry.js';
+import { cellXY, nearestNode, nodeXY, pickAt } from '../geometry.js';
 import { esc, r3 } from '../format.js';
+import { makesWay } from '../movable.js';
 import { notify, selectNode, setPick, setView, state } from '../store.js';
 import { setMarkerScale } from './agvs.js';
 import { hidePop, offer } from './closure-form.js';
@@ -70,6 +71,15 @@ export function drawStatic() {
     dots.push(`M${r3(x - r)} ${r3(y)}a${r3(r)} ${r3(r)} 0 1 0 ${r3(2 * r)} 0a${r3(r)} ${r3(r)} 0 1 0 ${r3(-2 * r)} 0`);
   }
   parts.push(`<path class="nodes" stroke-width="${r3(U * 0.035)}" d="${dots.join('')}"/>`);
+  // No make-way route may end at these (aisles, crossings kept free): a ring struck through.
+  if (makesWay(state.map)) {
+    const nr = U * 0.22; const k = nr * Math.SQRT1_2; const np = [];
+    for (const n of (state.map && state.map.no_parking) || []) {
+      const p = nodeXY(g, n);
+      if (p) np.push(`M${r3(p[0] - nr)} ${r3(p[1])}a${r3(nr)} ${r3(nr)} 0 1 0 ${r3(2 * nr)} 0a${r3(nr)} ${r3(nr)} 0 1 0 ${r3(-2 * nr)} 0M${r3(p[0] - k)} ${r3(p[1] - k)}L${r3(p[0] + k)} ${r3(p[1] + k)}`);
+    }
+    if (np.length) parts.push(`<path class="no-parking" stroke-width="${r3(U * 0.035)}" d="${np.join('')}"/>`);
+  }
   $('#layer-static').innerHTML = parts.join('');
   // The hatching of holds, scaled to the map.
   const hatch = $('#hatch');

@@ -4,7 +4,7 @@
  * a hold. */
 
 import { api, enc, mapPath } from '../api.js';
-import { agvColour, esc, fmtStart, fmtT, r3 } from '../format.js';
+import { agvColour, esc, fmtStart, fmtT, r3, reasonText } from '../format.js';
 import { parseNode } from '../geometry.js';
 import { isNow } from '../motion.js';
 import { dropWindow, notify, setWindow, state } from '../store.js';
@@ -25,7 +25,9 @@ export function renderNodePanel() {
   const list = state.windows.atNode(key);
   const facts = !g || i === undefined ? '<span>not on the map</span>'
     : `<span>x <b>${esc(r3(g.xs[i]))}</b></span><span>y <b>${esc(r3(g.ys[i]))}</b></span><span><b>${list.length}</b> window${list.length === 1 ? '' : 's'}</span>`;
-  const rows = list.map((w) => `<tr class="${isNow(w, state.time) ? 'now' : ''}"><td>${esc(w.kind)}</td><td class="holder"><span class="swatch" style="display:inline-block;vertical-align:-1px;width:9px;height:9px;background:${w.kind === 'closure' ? '#c62828' : agvColour(w.agv_id)}"></span> ${esc(w.agv_id)}</td><td>${esc(fmtStart(w.start))}</td><td>${esc(fmtT(w.end))}</td><td>${w.atime !== null && w.atime !== undefined ? esc(fmtT(w.atime)) : ''}${w.kind === 'route' ? (w.tNode ? ' stop' : ' pass') : ''}</td><td>${w.kind === 'hold' ? `<button class="btn btn--small btn--danger" type="button" data-del-hold="${esc(w.id)}" title="Remove this hold">✕</button>` : ''}${w.kind === 'closure' ? `<button class="btn btn--small btn--danger" type="button" data-reopen="${esc(w.agv_id)}" title="Reopen (closure ${esc(w.agv_id)})">Reopen</button>` : ''}</td></tr>`).join('');
+  /** @param {import('../types.js').TimeWindow} w */
+  const why = (w) => { const rt = w.kind === 'route' ? state.routes.get(w.agv_id) : undefined; const t = rt ? reasonText(rt) : ''; return t ? ` <span class="muted small">(${esc(t)})</span>` : ''; };
+  const rows = list.map((w) => `<tr class="${isNow(w, state.time) ? 'now' : ''}"><td>${esc(w.kind)}</td><td class="holder"><span class="swatch" style="display:inline-block;vertical-align:-1px;width:9px;height:9px;background:${w.kind === 'closure' ? '#c62828' : agvColour(w.agv_id)}"></span> ${esc(w.agv_id)}${why(w)}</td><td>${esc(fmtStart(w.start))}</td><td>${esc(fmtT(w.end))}</td><td>${w.atime !== null && w.atime !== undefined ? esc(fmtT(w.atime)) : ''}${w.kind === 'route' ? (w.tNode ? ' stop' : ' pass') : ''}</td><td>${w.kind === 'hold' ? `<button class="btn btn--small btn--danger" type="button" data-del-hold="${esc(w.id)}" title="Remove this hold">✕</button>` : ''}${w.kind === 'closure' ? `<button class="btn btn--small btn--danger" type="button" data-reopen="${esc(w.agv_id)}" title="Reopen (closure ${esc(w.agv_id)})">Reopen</button>` : ''}</td></tr>`).join('');
   box.innerHTML = `<div class="node-facts">${facts}</div>`
     + (list.length ? `<table class="win-table"><thead><tr><th>kind</th><th>holder</th><th>from</th><th>to</th><th>at</th><th></th></tr></thead><tbody>${rows}</tbody></table>` : '<p class="muted">No windows: nobody holds this node.</p>')
     + (i !== undefined ? `<form class="hold-form" data-hold-form><label class="field"><span>Hold for</span><input name="holder" placeholder="forklift-3" required></label><label class="field"><span>from (s)</span><input name="start" inputmode="decimal" value="${esc(r3(state.time))}" required></label><label class="field"><span>to (s)</span><input name="end" inputmode="decimal" placeholder="no end"></label><button class="btn btn--small" type="submit">Hold</button></form>` : '');

@@ -1,16 +1,19 @@
 // @ts-check
 /* view/route-form — "Request a route": the form (start and goal typed or picked on the
- * map), its checks, the request, and the answer in words (or the problem, field by field).
- * A dry run is drawn as a preview; a committed route joins the map. */
+ * map; a known AGV may leave the start out: it starts where it stands), its checks, the
+ * request, and the answer in words (or the problem, field by field). A dry run is drawn as
+ * a preview; a committed route joins the map, with the make-way routes of the AGVs it moved
+ * out of its way (maps with `idle_agvs: make_way`). */
 
 import { api, mapPath } from '../api.js';
-import { esc, fmtDuration, fmtT, problemText, r3 } from '../format.js';
+import { esc, fmtDuration, fmtT, madeWayText, problemText, r3 } from '../format.js';
 import { parseNode } from '../geometry.js';
 import {
-  notify, rememberAskedHeading, selectAgv, setPick, setPreview, setRoute, setTime, state,
+  notify, rememberAskedHeading, selectAgv, setCommitted, setPick, setPreview, setTime, state,
 } from '../store.js';
 import { refreshAgvs } from '../sync.js';
 import { $, input } from './dom.js';
+import { toast } from './toast.js';
 
 /** Show which field a click on the map fills (state.pick), if any. */
 export function showPick() {
@@ -68,15 +71,18 @@ async function onSubmit(e) {
   const f = /** @type {HTMLFormElement} */ (e.target);
   const field = (/** @type {string} */ name) => /** @type {HTMLInputElement} */ (f.elements.namedItem(name));
   const agv = field('agv_id').value.trim();
+  // An AGV the map knows starts where it stands when the start is left out (the service's rule).
+  const known = state.routes.has(agv) || !!(state.idx && state.idx.idle.has(agv));
   const problems = [];
   for (const [name, label] of [['agv_id', 'AGV'], ['start', 'start node'], ['goal', 'goal node']]) {
-    const bad = !field(name).value.trim();
+    const bad = !field(name).value.trim() && !(name === 'start' && known);
     field(name).setAttribute('aria-invalid', bad ? 'true' : 'false');
     if (bad) problems.push(`give the ${label}`);
   }
   /** @type {Record<string, any>} */
-  const body = { agv_id: agv, start: parseNode(state.geo, field('start').value), goal: parseNode(state.geo, field('goal').value),
+  const body = { agv_id: agv, goal: parseNode(state.geo, field('goal').value),
     algorithm: field('algorithm').value, heuristic: field('heuristic').value, dry_run: field('dry_run').checked };
+  if (field('start').value.trim()) body.start = parseNode(state.geo, field('start').value);
   const tText = field('start_time').value.trim();
   if (tText) {
     const t = Number(tText);
@@ -103,8 +109,13 @@ async function onSubmit(e) {
     showResult(`<h3>${esc(p.title)}</h3>${p.detail ? `<p>${esc(p.detail)}</p>` : ''}${p.errors.length ? `<ul>${p.errors.map((x) => `<li>${esc(x)}</li>`).join('')}</ul>` : ''}`, false);
     return;
   }
-  /** @type {import('../types.js').Route} */
+  /** @type {import('../types.js').RouteCommitted} */
   const rt = r.data;
+  const made = rt.made_way || [];
+  const moved = madeWayText(made, { dry: body.dry_run });
+  /** @param {import('../types.js').Route} m */
+  const where = (m) => { const ms = m.steps || []; return `${m.agv_id} ${ms.length ? `${ms[0].node} → ${ms[ms.length - 1].node}` : ''}`; };
+  const movedWhere = madeWayText(made, { dry: body.dry_run, each: where });
   const st = rt.steps || [];
   const stops = st.filter((s) => s.tNode).length;
   const stats = rt.stats || {};
@@ -112,15 +123,17 @@ async function onSubmit(e) {
   const stepsTxt = st.map((s) => `${s.node}${s.tNode ? '•' : ''}@${fmtT(s.atime).replace(' s', '')}`).join(' → ');
   showResult(`<h3>${esc(head)}</h3><p>${esc(st[0] ? st[0].node : '')} → ${esc(st.length ? st[st.length - 1].node : '')}: leaves ${esc(fmtT(rt.start_time))}, arrives ${esc(fmtT(rt.arrival_time))} (${esc(fmtDuration(rt.arrival_time - rt.start_time))}, ${st.length} steps, ${stops} stops)</p>`
     + `<p class="muted">${esc(stats.algorithm || body.algorithm)} / ${esc(stats.heuristic || body.heuristic)}${stats.expanded !== undefined ? ` · ${esc(stats.expanded)} expanded, ${esc(stats.generated)} generated` : ''}${stats.planning_ms !== undefined ? ` · ${esc(Number(stats.planning_ms).toFixed(2))} ms` : ''}</p>`
+    + (movedWhere ? `<p class="made-way">${esc(movedWhere[0].toUpperCase() + movedWhere.slice(1))}</p>` : '')
     + `<p class="steps" title="node@arrival time, • = stops there">${esc(stepsTxt)}</p>`, true);
-  if (body.dry_run) { setPreview(rt); notify('preview'); return; }
+  if (body.dry_run) { setPreview(rt); notify('preview'); if (moved) toast(`Dry run for ${rt.agv_id} — ${moved}`); return; }
   setPreview(null);
   if (body.start_heading !== undefined) rememberAskedHeading(rt.agv_id, rt.start_time, body.start_heading);
-  setRoute(rt);
+  const changed = setCommitted(rt);
   selectAgv(null);
-  const first = state.routes.size === 1;
-  await refreshAgvs([rt.agv_id]);
+  const first = state.routes.size === 1 + made.length;
+  await refreshAgvs(changed);
   notify('action');
+  if (moved) toast(`Route committed for ${rt.agv_id} — ${moved}`);
   // Show it moving: jump to its start unless the slider is within its span already.
   if (first || state.time < rt.start_time || state.time > rt.arrival_time) { setTime(rt.start_time); notify('time'); }
 }
