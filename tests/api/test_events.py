@@ -146,7 +146,8 @@ def test_events_in_order_with_their_data(server: tuple[str, Any], api: AgvClient
     assert [e["event"] for e in got] == ["route.committed", "progress", "hold.added",
                                          "hold.removed", "agv.idle", "agv.removed",
                                          "route.released"]
-    assert got[0]["data"] == route.model_dump(mode="json")
+    # The event carries the route resource (the answer adds the make-way routes: none).
+    assert got[0]["data"] == route.model_dump(mode="json", exclude={"made_way"})
     assert got[1]["data"]["agv_id"] == "A" and got[1]["data"]["node"] == 5
     assert got[1]["data"]["released"] >= 4
     assert got[2]["data"] == hold.model_dump(mode="json") == got[3]["data"]
