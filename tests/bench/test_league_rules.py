@@ -11,6 +11,7 @@ import json
 import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
@@ -19,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT / "bench") not in sys.path:
     sys.path.insert(0, str(ROOT / "bench"))
 
-from league import Api, play  # noqa: E402
+from league import Adapter, Api, play  # noqa: E402
 from league_rules import (  # noqa: E402
     CCR,
     CR,
@@ -262,3 +263,56 @@ def test_the_adapter_with_in_place_errands(tmp_path: Path,
     assert res["finished_ticks"] == [0, 0, 3, 7]
     assert res["curve"] == [3, 4, 4]
     assert res["conflicts"] == 0
+
+
+class DelayedAdapter(Adapter):
+    """The adapter, with delays injected by hand: `delays[t] = {robot: ticks}`."""
+
+    def __init__(self, *args: Any, delays: dict[int, dict[int, int]], **kw: Any) -> None:
+        super().__init__(*args, **kw)
+        self.injected = delays
+
+    def tick_start(self, sim: LeagueSim, t: int) -> None:
+        super().tick_start(sim, t)
+        for i, d in self.injected.get(t, {}).items():
+            sim.bodies[i].delay = d
+
+
+def test_the_adapter_reports_a_delay_each_tick_it_sees_it(tmp_path: Path, api: Api) -> None:
+    # The corridor again, one task at 3, K = 2; the robot is delayed for ticks 0-2.
+    # The adapter sees a delay one tick late (ticks 1-3) and reports it each time, with
+    # no end (`until: null`), at its start node; it leaves at tick 3 (its first step was
+    # released when the route was committed), its report at the next node ends the
+    # breakdown, and it arrives 3 ticks late: done at tick 8.
+    inst = load_instance(write_instance(tmp_path, ["......"], [0], [[3]], counter=2))
+    sim = LeagueSim.create(inst, DelayModel(inst.delay, inst.team_size))
+    adapter = DelayedAdapter(inst, api, delays={0: {0: 3}})
+    adapter.setup()
+    for t in range(12):
+        sim.tick(adapter, t)
+    assert sim.finished_ticks == [8]
+    assert adapter.stats["delays_reported"] == 3
+    assert api.counts["POST delay 200"] == 3
+    assert api.counts["POST progress 200"] == 3
+
+
+def test_a_made_way_route_is_driven_and_keeps_the_robot_busy(tmp_path: Path,
+                                                             api: Api) -> None:
+    # The make-way path (the service's feature is being built): a route response's
+    # `made_way` gives robot 1 a route of its own; the harness drives it (released
+    # steps only), the robot is not free until its goal, then it is.
+    inst = load_instance(write_instance(tmp_path, ["......"], [0, 3], [], counter=2))
+    sim = LeagueSim.create(inst, DelayModel(inst.delay, inst.team_size))
+    adapter = Adapter(inst, api)
+    steps = [{"node": 4, "atime": 0.0}, {"node": 5, "atime": 1.0},
+             {"node": 6, "atime": 2.0}]
+    adapter.made_way(sim, {"made_way": [{"agv_id": "r1", "start_time": 0.0, "goal": 6,
+                                         "steps": steps, "released_until": 1}]}, 0)
+    a1, b1 = adapter.agents[1], sim.bodies[1]
+    assert a1.kind == "make_way" and a1.en_route and not adapter.free(b1, a1)
+    assert adapter.request(sim, b1, 0) == FW
+    b1.cell, a1.step = 5, 1          # it got there; step 2 is not released
+    adapter.dirty = False            # (nothing to poll: no map on this app)
+    assert adapter.request(sim, b1, 2) == WAIT and a1.waited_ticks == 1
+    a1.step = 2
+    assert adapter.free(b1, a1)
