@@ -192,9 +192,14 @@ class Dispatcher:
         waits: list[Wait] = []
         nodes: list[int] = []  # what the walk read, for the memo
         lanes: list[int] = []
+        # A route blocked by its own AGV's breakdown is still released by its order: the
+        # AGV may drive on once it can (a progress report beyond the node ends the
+        # breakdown), and every window ordered before its steps must still be passed.
+        own = route.delay is not None and route.delay[1] == INF and \
+            route.blocked_from == route.delay[0]
         while k < last:
             nxt = k + 1
-            if route.blocked_from is not None and nxt > route.blocked_from:
+            if route.blocked_from is not None and nxt > route.blocked_from and not own:
                 waits = list(route.blocked_by)
                 break
             w, lane = self.node_window(route, nxt), self.lane_window(route, nxt)

@@ -839,3 +839,30 @@ def test_a_pending_hold_comes_into_force_once_with_its_event() -> None:
     events = [e.type for e in fl.events.since(0) or []]
     assert events.count("hold.active") == 1
     assert events.index("hold.active") > events.index("hold.added")
+
+
+def test_a_broken_down_agv_is_still_released_by_its_order() -> None:
+    """A breakdown (`until: null`) blocks the routes behind the AGV, not the AGV itself:
+    its next steps are still released by the passing order, so that it can drive on once
+    it recovers (the progress report beyond the node ends the breakdown). It once waited
+    for itself for good when its next step was not released yet (the league harness:
+    an adapter reports each delayed tick as a breakdown, not knowing how long it lasts)."""
+    from app.core import Fleet, grid_map
+    from app.core.execution import ExecutionModel
+    from tests.support.core_helpers import CACHE, PAPER_PROFILE
+
+    execution = ExecutionModel.build("confirmed", PAPER_PROFILE, None, 1)
+    fl = Fleet("t", grid_map(3, 10), PAPER_PROFILE, CACHE, execution=execution)
+    fl.plan("B", 3, 23, 0.0, "S")  # down column 3, through node 3 first
+    fl.plan("A", 1, 10, 0.0, "E")  # along row 1: waits at 2 for B to leave 3
+    fl.report("A", 2, 1.25)
+    broken = fl.delay("A", 2, None).route
+    assert broken.blocked is not None and broken.released_until == 1
+    assert [w.agv_id for w in broken.waiting_for] == ["B"]  # not itself
+    fl.report("B", 13, 2.0)
+    fl.report("B", 23, 3.0)
+    a = fl.route("A")
+    assert a.released_until == 2 and a.waiting_for == []
+    recovered = fl.report("A", 3, 9.0).route
+    assert recovered.blocked is None and recovered.delay is None
+    assert recovered.steps[-1].atime < math.inf
