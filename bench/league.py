@@ -263,7 +263,7 @@ class Adapter:
 
     def __init__(self, inst: Instance, api: Api, *, readings: dict[str, str] | None = None,
                  make_way: bool = False, release_horizon: int = 3,
-                 clearance: float = 0.5) -> None:
+                 clearance: float = 0.5, scheduler: str = "adapter") -> None:
         self.inst = inst
         self.api = api
         self.K = inst.agent_counter
@@ -272,6 +272,7 @@ class Adapter:
             if k not in READINGS or v not in READINGS[k]:
                 raise ValueError(f"unknown reading {k}={v}")
         self.make_way = make_way
+        self.scheduler = scheduler
         self.release_horizon = release_horizon
         self.clearance = clearance
         self.dist = Distances(inst)
@@ -408,11 +409,34 @@ class Adapter:
     def free(self, body: Body, a: Agent) -> bool:
         return body.task is None and not a.en_route and body.kind is None
 
+    def claimed(self, sim: LeagueSim) -> set[int]:
+        """Cells a route to would be refused now (`free-goals`): the goals of the routes in
+        progress, the errands of tasks assigned (whoever gets there first parks there),
+        and, unless idle robots make way, where the robots stand."""
+        out: set[int] = set()
+        for body, a in zip(sim.bodies, self.agents, strict=True):
+            if a.en_route and a.route is not None:
+                out.add(int(a.route["steps"][-1]["node"]))
+            cell = sim.errand_cell(body) if body.task is not None else None
+            if cell is not None:
+                out.add(cell)
+            if not self.make_way:
+                out.add(body.cell)
+        return out
+
     def planning_point(self, sim: LeagueSim, t: int) -> None:
+        claimed = self.claimed(sim) if self.scheduler == "free-goals" else set()
         for body, a in zip(sim.bodies, self.agents, strict=True):
             if not self.free(body, a) or not sim.pool:
                 continue
             choices = [k for k in sim.pool if k != a.avoid] or sim.pool
+            if claimed:
+                # The WMS's side (fair game): a task whose first errand a route would be
+                # refused at waits for a robot that can have it.
+                choices = [k for k in choices if self.inst.tasks[k][0] not in claimed
+                           or self.inst.tasks[k][0] == body.cell]
+                if not choices:
+                    continue
             if self.readings["ties"] == "id":
                 best = min(choices, key=lambda k: (self.distance(self.inst.tasks[k][0],
                                                                  body.cell), k))
@@ -421,6 +445,8 @@ class Adapter:
                                                                 body.cell))
             sim.assign(body, best, t)
             a.avoid, a.refusals, a.assigned_at = None, 0, t
+            if claimed:
+                claimed.add(self.inst.tasks[best][0])
         for body, a in zip(sim.bodies, self.agents, strict=True):
             if body.task is None or a.en_route or body.kind is not None:
                 continue
@@ -599,13 +625,15 @@ class Adapter:
         return routes, holders, headings
 
 
-def rules_label(readings: dict[str, str], make_way: bool) -> str:
+def rules_label(readings: dict[str, str], make_way: bool, scheduler: str = "adapter") -> str:
     r = readings
+    choice = ("nearest revealed task per free robot" if scheduler == "adapter" else
+              "nearest revealed task whose errand no route, task or (hold) robot claims")
     return ("league (ticks; every action agentCounter ticks; planning points every "
             "agentCounter ticks; errands done at the end of the tick the robot stands on "
             "them, in place the tick after assignment; delays freeze at once, mid-move "
-            "too; 1x1 boxes swept tick by tick) + adapter (nearest revealed task per free "
-            "robot in robot order; one route per errand asked at the "
+            "too; 1x1 boxes swept tick by tick) + adapter (" + choice + " in robot order; one "
+            "route per errand asked at the "
             f"{'same point after assignment' if r['route_at'] == 'same' else 'next point'}"
             "; 409 asked again at the next point, given back after 3, avoided once; "
             "forward only within released_until, turns freely; progress at each node; "
@@ -617,7 +645,8 @@ def rules_label(readings: dict[str, str], make_way: bool) -> str:
 def play(inst: Instance, api: Api, *, ticks: int, seed: int | None = None,
          p_delay: float | None = None, readings: dict[str, str] | None = None,
          make_way: bool = False, marks: int = 100, freeze_stop: float | None = None,
-         verbose: bool = False, check: bool = True) -> dict[str, Any]:
+         verbose: bool = False, check: bool = True, scheduler: str = "adapter"
+         ) -> dict[str, Any]:
     """One run of the league's rules with the adapter over `api`: the result dict."""
     began = time.perf_counter()
     config = dict(inst.delay)
@@ -625,7 +654,7 @@ def play(inst: Instance, api: Api, *, ticks: int, seed: int | None = None,
         config["pDelay"] = p_delay
     delays = DelayModel(config, inst.team_size, seed)
     sim = LeagueSim.create(inst, delays)
-    adapter = Adapter(inst, api, readings=readings, make_way=make_way)
+    adapter = Adapter(inst, api, readings=readings, make_way=make_way, scheduler=scheduler)
     adapter.freeze_stop = freeze_stop
     adapter.marks = marks
     adapter.setup()
@@ -654,10 +683,10 @@ def play(inst: Instance, api: Api, *, ticks: int, seed: int | None = None,
     st, ast = sim.stats, adapter.stats
     waited = sum(a.waited_ticks for a in adapter.agents)
     return {
-        "rules": rules_label(adapter.readings, make_way),
+        "rules": rules_label(adapter.readings, make_way, scheduler),
         "readings": adapter.readings,
         "instance": str(inst.path), "ticks": ticks, "ticks_run": ticks_run,
-        "agent_counter": K, "robots": len(sim.bodies), "scheduler": "adapter",
+        "agent_counter": K, "robots": len(sim.bodies), "scheduler": scheduler,
         "make_way": make_way,
         "tasks_finished": st["tasks_finished"],
         "curve_every": marks,
@@ -738,8 +767,11 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--instance", required=True, type=Path)
     parser.add_argument("--ticks", type=int, required=True)
-    parser.add_argument("--scheduler", choices=("adapter",), default="adapter",
-                        help="the policy: the league adapter's (the calibrated one)")
+    parser.add_argument("--scheduler", choices=("adapter", "free-goals"), default="adapter",
+                        help="task choice: the league adapter's (nearest revealed task, "
+                        "the calibrated one), or free-goals (the nearest whose first "
+                        "errand no route in progress, no assigned task and, without "
+                        "make-way, no robot holds: the WMS's side, not the service's)")
     parser.add_argument("--seed", type=int, default=None,
                         help="delay generator seed (default: delayConfig's seed)")
     parser.add_argument("--p-delay", type=float, default=None,
@@ -798,6 +830,7 @@ def main() -> None:
         try:
             res = play(inst, api, ticks=args.ticks, seed=args.seed, p_delay=args.p_delay,
                        readings=readings, make_way=args.make_way, marks=args.marks,
+                       scheduler=args.scheduler,
                        freeze_stop=args.freeze_stop, verbose=args.verbose,
                        check=not args.no_check)
         finally:

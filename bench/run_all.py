@@ -6,10 +6,9 @@ and plots.
 
 Each benchmark is its own script (see its docstring) run as a subprocess with --json; two
 run side by side (--jobs), then the two that measure both cores (ALONE) one by one. Sizes
-are chosen so that the whole run takes under 10 minutes on a 2-core machine (the
-5,000-tick lifelong run takes one core for most of it, the others share the second);
---full runs more requests per level and per heuristic and the lifelong
-instance at 5,000 ticks in timetable mode too, which takes longer.
+are chosen so that the rest takes under 10 minutes on a 2-core machine while the 5,000-tick
+league run (bench/league.py, the League of Robot Runners' rules) takes one core for longer;
+--full runs more requests per level and per heuristic.
 Only the part of docs/benchmarks.md between the `bench:begin` and `bench:end` markers is
 rewritten; the notes after it are kept.
 """
@@ -33,6 +32,14 @@ ROOT = HERE.parent
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
 #: The League of Robot Runners instance of issue 10 (public data, ../shared/lorr/README.md).
 LORR = "../shared/lorr/warehouse_small/warehouse_small_200.json"
+#: A second instance in the league's formats (bench/make_lorr_instance.py).
+LORR_2 = "bench/instances/warehouse-10-20-10-2-1_100/warehouse-10-20-10-2-1_100.json"
+#: The judge's figures for the service at 8708bb3 (../shared/lorr/README.md, "The judge"),
+#: with the league adapter's policy: what league.py's defaults are calibrated against.
+JUDGE = {"tasks": 356, "curve": [110, 148, 191, 222, 238, 269, 291, 311, 332, 356]}
+#: league.py's policy for throughput: idle robots make way, the WMS avoids claimed errands,
+#: a breakdown reported while delayed is ended by a finite delay when the robot can move.
+BEST = ["--make-way", "--scheduler", "free-goals", "--reading", "delay_until=null-clear"]
 #: Tasks the LoRR start-kit's default planner finished on it (its `lifelong` binary, default
 #: time limits), by ticks: the anchor of ../shared/lorr/README.md.
 START_KIT = {1000: 561, 5000: 1984}
@@ -47,25 +54,26 @@ QUICK: dict[str, list[str]] = {
     "profile": ["profile_core.py", "--queries", "30"],
     "durability": ["durability_bench.py", "--rounds", "7", "--commits", "200"],
     "parallel": ["parallel_bench.py", "--rounds", "5", "--seconds", "3"],
-    **{f"lifelong-{mode}-{ticks}": ["lifelong.py", "--instance", LORR, "--ticks", str(ticks),
-                                    "--mode", mode]
-       for mode, ticks in (("confirmed", 5000), ("confirmed", 1000), ("timetable", 1000))},
+    # The league's rules (bench/league.py): the adapter's policy as the judge ran it, and
+    # the policy for throughput at 1,000 and 5,000 ticks; the second instance.
+    "league-adapter-1000": ["league.py", "--instance", LORR, "--ticks", "1000"],
+    "league-best-1000": ["league.py", "--instance", LORR, "--ticks", "1000", *BEST],
+    "league-best-5000": ["league.py", "--instance", LORR, "--ticks", "5000", *BEST],
+    "league-second-1000": ["league.py", "--instance", LORR_2, "--ticks", "1000", *BEST],
 }
 FULL: dict[str, list[str]] = {
     **QUICK,
     "scale": ["scale_bench.py", "--levels", "100,300,1000", "--queries", "40"],
     "core": ["core_bench.py", "--agvs", "100", "--queries", "400"],
     "algorithms": ["algorithms_bench.py", "--counts", "25,50,100,200"],
-    "lifelong-timetable-5000": ["lifelong.py", "--instance", LORR, "--ticks", "5000",
-                                "--mode", "timetable"],
 }
 #: Run after the others, alone: they measure what two cores do (two clients at once; the
 #: fsync cost against the in-memory commit), which a neighbouring benchmark would halve.
 ALONE = frozenset({"durability", "parallel"})
 # The longest first: it takes one worker for most of the run, the rest share the other.
-ORDER = ("lifelong-confirmed-5000", "lifelong-timetable-5000", "scale", "heuristics", "core",
-         "peers", "algorithms", "batch", "profile", "durability", "parallel",
-         "lifelong-confirmed-1000", "lifelong-timetable-1000")
+ORDER = ("league-best-5000", "scale", "heuristics", "core", "peers", "algorithms", "batch",
+         "profile", "durability", "parallel", "league-adapter-1000", "league-best-1000",
+         "league-second-1000")
 
 
 def run_one(name: str, args: list[str], out_dir: Path) -> dict[str, Any]:
@@ -252,39 +260,39 @@ def sec_batch(r: dict[str, Any]) -> str:
     ])
 
 
-def sec_lifelong(runs: list[dict[str, Any]]) -> str:
+def sec_league(runs: list[dict[str, Any]]) -> str:
     rows = []
     for r in runs:
         d = r["data"]
         ticks = int(d["ticks"])
-        anchor = START_KIT.get(ticks)
-        finished = int(d["tasks_finished"])
-        in_place = int(d.get("errands_in_place", 0))
+        on_lorr = Path(d["instance"]).name == Path(LORR).name
+        anchor = START_KIT.get(ticks) if on_lorr else None
+        policy = ("adapter (calibrated)" if d["scheduler"] == "adapter" and not d["make_way"]
+                  else f"{d['scheduler']}{', make-way' if d['make_way'] else ''}, delays "
+                  f"{d['readings']['delay_until']}")
         rows.append([
-            f"{ticks:,} ({d['sim_seconds']:g} s)", d["mode"], f(finished),
-            f"{finished - in_place:,} / {in_place:,}", f(anchor),
-            f(finished / anchor) if anchor else "–",
-            d["conflicts"], d["deadlocks"], f"{d['delays_reported']:,}",
-            f"{d['refusals_409']:,}", f"{f(d['planning_ms_p50'])} / {f(d['planning_ms_p99'], 1)}",
-            f(d["planning_s_per_sim_s"], 3), f(d.get("release_wait_robot_s"), 0),
-            f(d["wall_s"], 0)])
+            Path(d["instance"]).stem, f"{ticks:,}", policy, f(int(d["tasks_finished"])),
+            f(anchor), f(int(d["tasks_finished"]) / anchor) if anchor else "–",
+            ", ".join(map(str, d["curve"][:10])) + (" …" if len(d["curve"]) > 10 else ""),
+            d["conflicts"], d["deadlocks"], f"{d['routes_committed']:,}",
+            f"{d['refusals_409']:,}", f"{d.get('made_way_routes', 0):,}",
+            f"{d['release_wait_robot_ticks']:,}", f(d["wall_s"], 0)])
     cmds = "; ".join(f"`{r['command']}` ({r['seconds']:.0f} s)" for r in runs)
     return "\n".join([
-        "### 7. Lifelong execution: the League of Robot Runners warehouse with delays\n",
-        f"{cmds}. The instance's 200 robots idle at their starts, its task stream (a pool of "
-        "200 revealed tasks, a free robot takes the nearest by grid distance, each errand one "
-        "route from where it stands, a 409 retried 1 s later and the task given back after "
-        "three), its delay model (our generator, its distributions and seed); robots drive "
-        "eagerly within `released_until` and report every node; one action = 1 s = 10 ticks. "
-        "Executed trajectories checked by tests/support/checker.py (clearance 0.5 confirmed, 1.0 "
-        "timetable). *tasks travelled / in place*: tasks whose errand lay elsewhere / at the "
-        "cell where the robot stood (each costs one wait action, as LoRR checks errands after "
-        "an action). *start-kit*: the LoRR start-kit's default planner on this instance "
-        "(PIBT with traffic-flow guidance, staged execution; ../shared/lorr/README.md); "
-        "*ratio* = our tasks / its. *release wait*: robot-seconds spent waiting for a release.\n",
-        table(["ticks", "mode", "tasks", "travelled / in place", "start-kit", "ratio",
-               "conflicts", "deadlocks", "delays reported", "409s", "plan ms p50 / p99",
-               "plan s per sim s", "release wait (robot-s)", "wall s"], rows),
+        "### 7. Lifelong throughput by the League of Robot Runners' rules\n",
+        f"{cmds}. Rules: the league's, as ../shared/lorr/README.md states them (bench/"
+        "league_rules.py: planning points every agentCounter ticks, errands at a tick's end "
+        "and in place the tick after assignment, delays that freeze a robot mid-move, swept "
+        "1×1 boxes), the service over HTTP through the league adapter's policy (league.py's "
+        "docstring; its readings calibrated against the judge: the service at 8708bb3 "
+        f"counted {JUDGE['tasks']} in the league's simulator, curve "
+        f"{', '.join(map(str, JUDGE['curve']))}). *start-kit*: the league's default planner "
+        "on this instance, 1,000 ticks 561 (2026-12-16; 536 and 523 on 2026-12-23), 5,000 "
+        "ticks 1,984 (README). Executed trajectories checked by tests/support/checker.py "
+        "(clearance 0.5). *release wait*: robot-ticks waiting for a release.\n",
+        table(["instance", "ticks", "policy", "tasks", "start-kit", "ratio",
+               "curve (every 100)", "conflicts", "deadlocks", "routes", "409s", "made way",
+               "release wait", "wall s"], rows),
     ])
 
 
@@ -493,12 +501,13 @@ def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]]
         parts += [sec_durability(results["durability"]), ""]
     if results.get("parallel", {}).get("data"):
         parts += [sec_parallel(results["parallel"]), ""]
-    lifelong = [r for n, r in sorted(results.items()) if n.startswith("lifelong")]
-    done = [r for r in lifelong if r.get("data")]
+    league = [r for n, r in sorted(results.items()) if n.startswith("league")]
+    done = [r for r in league if r.get("data")]
     if done:
-        done.sort(key=lambda r: (r["data"]["mode"], int(r["data"]["ticks"])))
-        parts += [sec_lifelong(done), ""]
-    for r in lifelong:
+        done.sort(key=lambda r: (Path(r["data"]["instance"]).name != Path(LORR).name,
+                                 r["data"]["make_way"], int(r["data"]["ticks"])))
+        parts += [sec_league(done), ""]
+    for r in league:
         if not r.get("data"):
             parts += [f"### {r['name']}: did not finish ({r['status']})\n\n```\n"
                       f"{r['log'][-1500:]}\n```", ""]

@@ -218,6 +218,8 @@ class _Planner:
         """Give `agent` a make-way route off `keep_clear` (placed in the scratch table),
         moving the AGVs in its own way first where it must; False if it cannot be moved
         within the depth."""
+        if agent in {p.route.agv_id for p in self.moved}:
+            return True  # moved already, for another AGV of the chain
         if len(self.moved) >= self.policy.depth:
             return False
         standing = self.scratch.standing[agent]
@@ -277,8 +279,6 @@ def plan_make_way(request: PlanRequest, direct: PlannedRoute | None,
         return None
     keep_clear = {s.node for s in free.route.steps}
     for agent in blockers:
-        if agent in {p.route.agv_id for p in planner.moved}:
-            continue  # moved already, for someone else in the chain
         if not planner.move(agent, keep_clear, (request.agv_id,)):
             return None
     try:

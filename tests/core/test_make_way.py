@@ -299,3 +299,20 @@ def test_an_unreported_make_way_route_times_out_on_confirmed_maps() -> None:
         apply(again, op, args)
     assert state_of(again) == state_of(fl)
     check(fl)
+
+
+def test_a_chain_that_moves_an_agv_twice_in_its_way_moves_it_once() -> None:
+    """P0 (on A's goal) can only leave through P1 and P2; P1 only through P2. Moving P1
+    moves P2 first; P2, also in P0's way, must then count as moved (it was once moved a
+    second time: its standing window removed twice)."""
+    free = {1, 2, 3, 4, 5, 6, 7, 8, 9, 14, 23}
+    wmap = grid_map(3, 9, blocked_nodes=[n for n in range(1, 28) if n not in free])
+    fl = make_fleet(wmap)
+    fl.set_idle("P0", 2, "E", since=0.0, movable=True)
+    fl.set_idle("P1", 3, "E", since=0.0, movable=True)
+    fl.set_idle("P2", 4, "E", since=0.0, movable=True)
+    answer = fl.request_route("A", 1, 2, start_time=0.0, start_heading="E")
+    moved = {r.agv_id: nodes(fl, r)[-1] for r in answer.made_way}
+    assert set(moved) == {"P0", "P1", "P2"} and [r.agv_id for r in answer.made_way][0] == "P2"
+    assert len(set(moved.values())) == 3 and 2 not in moved.values()
+    check(fl)
