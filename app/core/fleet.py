@@ -525,6 +525,12 @@ class Fleet(FleetClosures):
                     f"{goal.atime:.6g} s (the goal of its route): its next route must start "
                     "there, no earlier; or its route must be cancelled first"
                 )
+            if old.blocked is not None:
+                raise AgvBound(
+                    f"AGV {agv_id!r} is blocked at step {old.blocked} of its route (it has "
+                    "no finite arrival at its goal): its next route comes once it is "
+                    "unblocked, or re-plan this one (replan)"
+                )
             if self.confirmed and 0 < old.reported < len(old.steps) - 1:
                 raise AgvBound(
                     f"AGV {agv_id!r} is on its way (its last report was step "

@@ -57,3 +57,19 @@ def test_a_closure_waits_for_the_traversals_of_an_agvs_earlier_route() -> None:
         window = fl.table.get(next(iter(closure.nodes.values())) if nodes
                               else closure.lanes[0].window_id)
         assert window is not None and window.start > 1.0  # after A has passed
+
+
+def test_an_agv_blocked_by_a_closure_gets_no_next_route_from_its_goal() -> None:
+    """A route blocked by an open-ended closure has no finite arrival: a next route from
+    its goal at the old arrival time was committed, leaving the blocked route's windows
+    behind (the AGV never gets there; found by the make-way property test)."""
+    import pytest
+
+    from app.core import AgvBound
+
+    fl = fleet(grid_map(1, 6))
+    route = fl.plan("A", 1, 6, 0.0, "E")
+    fl.add_closure([], [(4, 5)], 0.0, None, "spill")
+    assert fl.route("A").blocked is not None
+    with pytest.raises(AgvBound, match="blocked"):
+        fl.plan("A", 6, 1, route.arrival_time + 1.0, None)

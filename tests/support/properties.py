@@ -139,7 +139,9 @@ def table_conflicts(fl: Fleet) -> list[str]:
     for ws in by_node.values():
         for a, b in combinations(ws, 2):
             if a.holder != b.holder and overlap(a.start, a.end, b.start, b.end) and not (
-                    a.kind == b.kind == "closure"):  # two closures of a node: both close it
+                    a.kind == b.kind == "closure") and not any(  # both close it
+                    w.kind == "closure" and w.end <= w.start + EPS for w in (a, b)):
+                # (a closure part over before what it waited for had passed: empty)
                 found.append(f"node {fl.map.node_ids[a.node]}: {a} vs {b}")
     by_lane: dict[frozenset[int], list[tuple[int, int, Any]]] = defaultdict(list)
     for w in fl.table.lane_windows():
@@ -149,6 +151,8 @@ def table_conflicts(fl: Fleet) -> list[str]:
         for (u1, v1, a), (u2, v2, b) in combinations(ws, 2):
             if a.holder == b.holder or a.direction == b.direction == 0:
                 continue  # two closures of a lane (direction 0) both close it
+            if any(w.direction == 0 and w.end <= w.start + EPS for w in (a, b)):
+                continue  # a closure part that was over before the lane was free: empty
             if (u1, v1) == (v2, u2) and overlap(a.start, a.end, b.start, b.end):
                 found.append(f"head-on: {a} vs {b}")
             if (u1, v1) == (u2, v2) and reversed_order(a.start, a.end, b.start, b.end):
@@ -161,7 +165,8 @@ def closed_lane_conflicts(fl: Fleet) -> list[str]:
     0) while it is closed, either way — confirmed maps have no lane windows of routes, so
     this reads the routes' steps."""
     found: list[str] = []
-    closed = [w for w in fl.table.lane_windows() if w.direction == 0]
+    closed = [w for w in fl.table.lane_windows()
+              if w.direction == 0 and w.end > w.start + EPS]  # an empty part closes nothing
     for route in fl.routes.values():
         last = len(route.steps) if route.blocked_from is None else route.blocked_from + 1
         for k in range(route.reported + 1, last):
