@@ -313,6 +313,6 @@ def test_a_chain_that_moves_an_agv_twice_in_its_way_moves_it_once() -> None:
     fl.set_idle("P2", 4, "E", since=0.0, movable=True)
     answer = fl.request_route("A", 1, 2, start_time=0.0, start_heading="E")
     moved = {r.agv_id: nodes(fl, r)[-1] for r in answer.made_way}
-    assert set(moved) == {"P0", "P1", "P2"} and [r.agv_id for r in answer.made_way][0] == "P2"
+    assert set(moved) == {"P0", "P1", "P2"} and answer.made_way[0].agv_id == "P2"
     assert len(set(moved.values())) == 3 and 2 not in moved.values()
     check(fl)
