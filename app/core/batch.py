@@ -65,7 +65,8 @@ from app.core.search_stats import PlanningBudget
 from app.core.validation import conflicting
 
 __all__ = ["Ask", "BatchFailed", "BatchItem", "BatchOutOfTime", "BatchPlan",
-           "BatchRequestFailed", "check_items", "naming", "new_dispatcher", "plan_batch"]
+           "BatchRequestFailed", "check_items", "naming", "new_dispatcher", "place_copy",
+           "plan_batch"]
 
 #: What makes one agent fail in one order (the order may change; another error ends all).
 _NOT_FITTED = (NoRoute, RouteRejected, PlanningBudgetExceeded)
@@ -179,17 +180,7 @@ class _Scratch:
     def place(self, agent: str, planned: PlannedRoute) -> None:
         if agent in self.standing:
             self.table.remove(self.standing[agent].id)
-        # Copies: the planned windows stay as the fleet will commit them.
-        windows: list[NodeWindow | LaneWindow] = [replace(w) for w in planned.nodes]
-        windows += [replace(w) for w in planned.lanes]
-        for w in windows:
-            w.id = self.table.next_id()
-            self.table.add(w)
-        route = replace(planned.route, window_ids=[w.id for w in windows])
-        # Confirmed maps reserve a new route's released steps (nothing may be placed before
-        # them): release it here as the fleet's commit will.
-        self.dispatch.release(route)
-        self.placed[agent] = route.window_ids
+        self.placed[agent] = place_copy(self.table, self.dispatch, planned)
 
     def undo(self, agent: str) -> None:
         for window_id in self.placed.pop(agent):
@@ -207,6 +198,22 @@ class _Scratch:
         for agent in self.held_here:
             self.table.remove(self.standing.pop(agent).id)
         self.held_here.clear()
+
+
+def place_copy(table: ReservationTable, dispatch: Dispatcher, planned: PlannedRoute
+               ) -> list[str]:
+    """A planned route's windows added to a scratch table (copies: the planned windows stay
+    as the fleet will commit them) and released there as the fleet's commit will release
+    it (confirmed maps reserve a new route's released steps: nothing may be placed before
+    them). Returns the ids the windows got."""
+    windows: list[NodeWindow | LaneWindow] = [replace(w) for w in planned.nodes]
+    windows += [replace(w) for w in planned.lanes]
+    for w in windows:
+        w.id = table.next_id()
+        table.add(w)
+    route = replace(planned.route, window_ids=[w.id for w in windows])
+    dispatch.release(route)
+    return route.window_ids
 
 
 def _scratch(asks: Sequence[Ask], table: ReservationTable, dispatch: Dispatcher

@@ -34,7 +34,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
-from app.core.batch import new_dispatcher
+from app.core.batch import new_dispatcher, place_copy
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher
 from app.core.environment import PlanRequest
@@ -42,7 +42,7 @@ from app.core.errors import InvalidRequest, NoRoute, PlanningBudgetExceeded, Rou
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicCache
 from app.core.planner import PlannedRoute, plan_route
-from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
+from app.core.reservations import NodeWindow, ReservationTable
 from app.core.search_stats import PlanningBudget
 from app.core.validation import conflicting
 
@@ -136,15 +136,8 @@ class _Scratch:
 
     def place(self, planned: PlannedRoute) -> None:
         """The make-way route in the table, its AGV's standing window replaced by it."""
-        agent = planned.route.agv_id
-        self.table.remove(self.standing[agent].window_id)
-        windows: list[NodeWindow | LaneWindow] = [replace(w) for w in planned.nodes]
-        windows += [replace(w) for w in planned.lanes]
-        for w in windows:
-            w.id = self.table.next_id()
-            self.table.add(w)
-        # Confirmed maps reserve a new route's released steps: release it as the commit will.
-        self.dispatch.release(replace(planned.route, window_ids=[w.id for w in windows]))
+        self.table.remove(self.standing[planned.route.agv_id].window_id)
+        place_copy(self.table, self.dispatch, planned)
 
 
 class _Planner:
