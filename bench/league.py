@@ -132,13 +132,13 @@ from league_rules import (  # noqa: E402
     rotation_towards,
 )
 from lifelong_sim import (  # noqa: E402
+    DeadlockWatch,
     DelayModel,
     Distances,
     ExecRoute,
     ExecStep,
     Instance,
     check_executed,
-    cycles,
     heading_of,
     load_instance,
     percentile,
@@ -283,11 +283,8 @@ class Adapter:
         self.planning_ms: list[float] = []
         self.refusal_reasons: Counter[str] = Counter()
         self.stats: Counter[str] = Counter()
-        self.active_cycles: set[frozenset[str]] = set()
-        self.cycle_sizes: list[int] = []
-        self.freezes: list[dict[str, float]] = []
+        self.deadlocks = DeadlockWatch(FREEZE_S)
         self.last_move = 0
-        self.frozen = False
         self.freeze_stop: float | None = None
         self.stopped_early: str | None = None
         self.sim: LeagueSim | None = None
@@ -580,28 +577,10 @@ class Adapter:
                 assert a.route is not None
                 graph[a.agv_id] = [w["agv_id"] for w in a.route.get("waiting_for") or []
                                    if w.get("agv_id")]
-        now = set(cycles(graph))
-        for c in now - self.active_cycles:
-            self.stats["deadlock_cycles"] += 1
-            self.cycle_sizes.append(len(c))
-            if self.stats["deadlock_cycles"] <= 5:
-                print(f"t={(t + 1) / self.K:.1f} s: wait-for cycle {sorted(c)}", flush=True)
-        self.active_cycles = now
+        self.deadlocks.waits(graph, (t + 1) / self.K)
         busy = any(b.task is not None for b in sim.bodies) or bool(sim.pool)
-        idle_s = (t - self.last_move) / self.K
-        if busy and idle_s >= FREEZE_S:
-            if not self.frozen:
-                self.frozen = True
-                self.freezes.append({"from_s": self.last_move / self.K})
-                print(f"t={(t + 1) / self.K:.1f} s: no robot has moved for {idle_s:.0f} s",
-                      flush=True)
-            self.freezes[-1]["seconds"] = idle_s
-            if self.freeze_stop and idle_s >= self.freeze_stop:
-                self.stopped_early = (f"fleet frozen for good: no robot moved from "
-                                      f"t={self.last_move / self.K:.1f} s to "
-                                      f"t={(t + 1) / self.K:.1f} s")
-        elif idle_s < FREEZE_S:
-            self.frozen = False
+        self.stopped_early = self.deadlocks.still(busy, self.last_move / self.K,
+                                                  t / self.K, self.freeze_stop)
 
     # -- results --------------------------------------------------------------------------
     def executed(self, sim: LeagueSim, end: int
@@ -713,10 +692,10 @@ def play(inst: Instance, api: Api, *, ticks: int, seed: int | None = None,
         "conflict_examples": checked["examples"][:10],
         "kinematics_errors": checked["kinematics_errors"],
         "kinematics_examples": checked["kinematics_examples"][:10],
-        "deadlocks": ast["deadlock_cycles"] + len(adapter.freezes),
-        "deadlock_cycles": ast["deadlock_cycles"],
-        "deadlock_cycle_sizes": adapter.cycle_sizes,
-        "freezes": adapter.freezes,
+        "deadlocks": adapter.deadlocks.count,
+        "deadlock_cycles": adapter.deadlocks.cycles_seen,
+        "deadlock_cycle_sizes": adapter.deadlocks.cycle_sizes,
+        "freezes": adapter.deadlocks.freezes,
         "stopped_early": adapter.stopped_early,
         "planning_ms_p50": percentile(adapter.planning_ms, 50),
         "planning_ms_p99": percentile(adapter.planning_ms, 99),

@@ -50,13 +50,13 @@ for p in (str(ROOT), str(HERE)):
         sys.path.insert(0, p)
 
 from lifelong_sim import (  # noqa: E402
+    DeadlockWatch,
     DelayModel,
     Distances,
     ExecRoute,
     ExecStep,
     Instance,
     check_executed,
-    cycles,
     heading_of,
     load_instance,
     percentile,
@@ -177,11 +177,8 @@ class Run:
         self.planning_ms: list[float] = []
         self.refusal_reasons: Counter[str] = Counter()
         self.stats: Counter[str] = Counter()
-        self.active_cycles: set[frozenset[str]] = set()
-        self.cycle_sizes: list[int] = []
-        self.freezes: list[dict[str, float]] = []
+        self.deadlocks = DeadlockWatch(FREEZE_S)
         self.last_move = 0
-        self.frozen = False
         self.stopped_early: str | None = None
         self.ticks_run = 0
 
@@ -465,28 +462,10 @@ class Run:
                 if self.may_leave(rb, t) is False and rb.route is not None:
                     graph[rb.agv_id] = [w["agv_id"] for w in rb.route.get("waiting_for") or []
                                         if w.get("agv_id")]
-            now = set(cycles(graph))
-            for c in now - self.active_cycles:
-                self.stats["deadlock_cycles"] += 1
-                self.cycle_sizes.append(len(c))
-                if self.stats["deadlock_cycles"] <= 5:
-                    print(f"t={t / self.per_s:.1f} s: wait-for cycle {sorted(c)}", flush=True)
-            self.active_cycles = now
+            self.deadlocks.waits(graph, t / self.per_s)
         busy = any(rb.task is not None for rb in self.robots) or bool(self.pool)
-        idle_s = (t - self.last_move) / self.per_s
-        if busy and idle_s >= FREEZE_S:
-            if not self.frozen:
-                self.frozen = True
-                self.freezes.append({"from_s": self.last_move / self.per_s})
-                print(f"t={t / self.per_s:.1f} s: no robot has moved for {idle_s:.0f} s",
-                      flush=True)
-            self.freezes[-1]["seconds"] = idle_s
-            if idle_s >= self.args.freeze_stop:
-                self.stopped_early = (f"fleet frozen for good: no robot moved from "
-                                      f"t={self.last_move / self.per_s:.1f} s to "
-                                      f"t={t / self.per_s:.1f} s")
-        elif idle_s < FREEZE_S:
-            self.frozen = False
+        self.stopped_early = self.deadlocks.still(busy, self.last_move / self.per_s,
+                                                  t / self.per_s, self.args.freeze_stop)
 
     def play(self, ticks: int) -> None:
         began = time.perf_counter()
@@ -531,7 +510,6 @@ class Run:
         check = check_executed(self.inst, self.args.check_clearance, 1.0, routes, holders,
                                headings)
         check_s = time.perf_counter() - c0
-        freezes = len(self.freezes)
         waited = sum(rb.waited_ticks for rb in self.robots) / self.per_s
         return {
             "instance": str(self.inst.path), "ticks": self.args.ticks,
@@ -562,10 +540,10 @@ class Run:
             "conflict_examples": check["examples"][:10],
             "kinematics_errors": check["kinematics_errors"],
             "kinematics_examples": check["kinematics_examples"][:10],
-            "deadlocks": self.stats["deadlock_cycles"] + freezes,
-            "deadlock_cycles": self.stats["deadlock_cycles"],
-            "deadlock_cycle_sizes": self.cycle_sizes,
-            "freezes": self.freezes,
+            "deadlocks": self.deadlocks.count,
+            "deadlock_cycles": self.deadlocks.cycles_seen,
+            "deadlock_cycle_sizes": self.deadlocks.cycle_sizes,
+            "freezes": self.deadlocks.freezes,
             "stopped_early": self.stopped_early,
             "delays": self.stats["delays"],
             "delay_ticks": self.stats["delay_ticks"],

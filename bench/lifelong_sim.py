@@ -350,6 +350,52 @@ def cycles(graph: Mapping[str, Iterable[str]]) -> list[frozenset[str]]:
     return out
 
 
+@dataclass
+class DeadlockWatch:
+    """A run's deadlocks: wait-for cycles (each counted once, when it appears) and
+    stretches of `freeze_s` simulated seconds or more in which no robot moves while some
+    have work. Both harnesses (lifelong.py, league.py) feed it once a simulated second."""
+
+    freeze_s: float = 10.0
+    cycles_seen: int = 0
+    cycle_sizes: list[int] = field(default_factory=list)
+    freezes: list[dict[str, float]] = field(default_factory=list)
+    active: set[frozenset[str]] = field(default_factory=set)
+    frozen: bool = False
+
+    @property
+    def count(self) -> int:
+        return self.cycles_seen + len(self.freezes)
+
+    def waits(self, graph: Mapping[str, Iterable[str]], now_s: float) -> None:
+        """The wait-for graph now (AGV → the AGVs it waits for)."""
+        now = set(cycles(graph))
+        for c in now - self.active:
+            self.cycles_seen += 1
+            self.cycle_sizes.append(len(c))
+            if self.cycles_seen <= 5:
+                print(f"t={now_s:.1f} s: wait-for cycle {sorted(c)}", flush=True)
+        self.active = now
+
+    def still(self, busy: bool, last_move_s: float, now_s: float,
+              stop_after: float | None) -> str | None:
+        """Whether the fleet stands still; a reason to stop the run once it has for
+        `stop_after` seconds (None: never)."""
+        idle_s = now_s - last_move_s
+        if busy and idle_s >= self.freeze_s:
+            if not self.frozen:
+                self.frozen = True
+                self.freezes.append({"from_s": last_move_s})
+                print(f"t={now_s:.1f} s: no robot has moved for {idle_s:.0f} s", flush=True)
+            self.freezes[-1]["seconds"] = idle_s
+            if stop_after and idle_s >= stop_after:
+                return (f"fleet frozen for good: no robot moved from t={last_move_s:.1f} s "
+                        f"to t={now_s:.1f} s")
+        elif idle_s < self.freeze_s:
+            self.frozen = False
+        return None
+
+
 def percentile(xs: Sequence[float], q: float) -> float | None:
     """Nearest-rank percentile of sorted-or-not samples; None when there are none."""
     if not xs:
