@@ -107,7 +107,6 @@ import argparse
 import contextlib
 import json
 import math
-import re
 import sys
 import time
 from collections import Counter
@@ -124,6 +123,7 @@ for p in (str(ROOT), str(HERE)):
     if p not in sys.path:
         sys.path.insert(0, p)
 
+from harness_api import Api, refusal_kind, route_copy  # noqa: E402
 from league_rules import (  # noqa: E402
     FW,
     WAIT,
@@ -186,53 +186,6 @@ DEFAULT_READINGS = {"route_at": "same", "delay_until": "null", "clock": "start",
 
 
 # -- the API ------------------------------------------------------------------------------
-class Api:
-    """One keep-alive httpx client (or one given: FastAPI's TestClient is one); counts
-    every request by operation and status."""
-
-    def __init__(self, url: str | None = None, http: httpx.Client | None = None) -> None:
-        if http is None:
-            if url is None:
-                raise ValueError("give a url or an httpx.Client")
-            http = httpx.Client(base_url=url, timeout=120.0)
-            self.owned = True
-        else:
-            self.owned = False
-        self.http = http
-        self.counts: Counter[str] = Counter()
-        self.op_seconds: dict[str, float] = {}
-        self.seconds = 0.0
-        self.errors: list[str] = []
-
-    def call(self, method: str, path: str, op: str, body: Any = None) -> httpx.Response:
-        t = time.perf_counter()
-        r = self.http.request(method, path, json=body)
-        dt = time.perf_counter() - t
-        self.seconds += dt
-        self.counts[f"{op} {r.status_code}"] += 1
-        key = f"{op} {r.status_code}"
-        self.op_seconds[key] = self.op_seconds.get(key, 0.0) + dt
-        return r
-
-    def unexpected(self, op: str, r: httpx.Response) -> None:
-        if len(self.errors) < 20:
-            self.errors.append(f"{op}: {r.status_code} {r.text[:300]}")
-
-    def close(self) -> None:
-        if self.owned:
-            self.http.close()
-
-
-def _reason(detail: str) -> str:
-    """A refusal's detail with its numbers and quoted names taken out, to count kinds."""
-    return re.sub(r"'[^']*'|-?\d+(\.\d+)?", "…", detail)[:160]
-
-
-def _copy(route: dict[str, Any]) -> dict[str, Any]:
-    return {k: route.get(k) for k in ("start_time", "goal", "steps", "released_until",
-                                      "waiting_for", "blocked")}
-
-
 # -- the adapter ----------------------------------------------------------------------------
 @dataclass
 class Agent:
@@ -324,14 +277,14 @@ class Adapter:
             return
         if isinstance(route, dict) and route.get("steps") and a.route is not None and \
                 abs(route["start_time"] - a.route["start_time"]) < EPS:
-            a.route = _copy(route)
+            a.route = route_copy(route)
 
     def start_route(self, a: Agent, body: Body, route: dict[str, Any], t: int,
                     kind: str) -> None:
         if route["steps"][0]["node"] != body.cell:
             raise SystemExit(f"{a.agv_id}: route starts at {route['steps'][0]['node']}, "
                              f"robot at {body.cell}")
-        a.route, a.step, a.kind = _copy(route), 0, kind
+        a.route, a.step, a.kind = route_copy(route), 0, kind
         if a.first_route_tick is None:
             a.first_route_tick = t
         a.history.append(ExecRoute(a.agv_id, t, body.heading, [ExecStep(body.cell, t)]))
@@ -371,7 +324,7 @@ class Adapter:
         elif r.status_code in (409, 503):
             self.stats[f"refusals_{r.status_code}"] += 1
             with contextlib.suppress(ValueError, AttributeError):
-                self.refusal_reasons[_reason(r.json().get("detail", ""))] += 1
+                self.refusal_reasons[refusal_kind(r.json().get("detail", ""))] += 1
             a.refusals += 1
             if a.refusals >= DROP_AFTER and body.errand == 0:
                 a.avoid = sim.give_back(body)
@@ -391,7 +344,7 @@ class Adapter:
             if a is not None and a.route is not None and \
                     abs(route["start_time"] - a.route["start_time"]) < EPS and \
                     route["goal"] == a.route["goal"]:
-                a.route = _copy(route)
+                a.route = route_copy(route)
 
     # -- the controller ---------------------------------------------------------------
     def tick_start(self, sim: LeagueSim, t: int) -> None:

@@ -33,7 +33,6 @@ import argparse
 import contextlib
 import json
 import math
-import re
 import sys
 import time
 from collections import Counter
@@ -49,6 +48,7 @@ for p in (str(ROOT), str(HERE)):
     if p not in sys.path:
         sys.path.insert(0, p)
 
+from harness_api import Api, refusal_kind, route_copy  # noqa: E402
 from lifelong_sim import (  # noqa: E402
     DeadlockWatch,
     DelayModel,
@@ -73,33 +73,6 @@ EPS = 1e-6
 
 
 # -- the API ------------------------------------------------------------------------------
-class Api:
-    """One keep-alive httpx client; counts every request by operation and status."""
-
-    def __init__(self, url: str) -> None:
-        self.http = httpx.Client(base_url=url, timeout=120.0)
-        self.counts: Counter[str] = Counter()
-        self.op_seconds: Counter[str] = Counter()
-        self.seconds = 0.0
-        self.errors: list[str] = []
-
-    def call(self, method: str, path: str, op: str, body: Any = None) -> httpx.Response:
-        t = time.perf_counter()
-        r = self.http.request(method, path, json=body)
-        dt = time.perf_counter() - t
-        self.seconds += dt
-        self.counts[f"{op} {r.status_code}"] += 1
-        self.op_seconds[f"{op} {r.status_code}"] += dt
-        return r
-
-    def unexpected(self, op: str, r: httpx.Response) -> None:
-        if len(self.errors) < 20:
-            self.errors.append(f"{op}: {r.status_code} {r.text[:300]}")
-
-    def close(self) -> None:
-        self.http.close()
-
-
 def _error_locs(r: httpx.Response) -> list[tuple[str, str, str]]:
     """(last loc element, type, msg) of each validation error of a 422."""
     try:
@@ -111,11 +84,6 @@ def _error_locs(r: httpx.Response) -> list[tuple[str, str, str]]:
         loc = e.get("loc") or []
         out.append((str(loc[-1]) if loc else "", str(e.get("type", "")), str(e.get("msg", ""))))
     return out
-
-
-def _reason(detail: str) -> str:
-    """A refusal's detail with its numbers and names taken out, to count kinds."""
-    return re.sub(r"'[^']*'|-?\d+(\.\d+)?", "…", detail)[:160]
 
 
 # -- robots -------------------------------------------------------------------------------
@@ -145,11 +113,6 @@ class Robot:
     def en_route(self) -> bool:
         """Holds a route whose goal it has not reached."""
         return self.route is not None and self.step < len(self.route["steps"]) - 1
-
-
-def _copy(route: dict[str, Any]) -> dict[str, Any]:
-    return {k: route.get(k) for k in ("start_time", "goal", "steps", "released_until",
-                                      "waiting_for", "blocked")}
 
 
 class Run:
@@ -228,7 +191,7 @@ class Run:
         except ValueError:
             return
         if isinstance(route, dict) and route.get("steps"):
-            rb.route = _copy(route)
+            rb.route = route_copy(route)
 
     def report_progress(self, rb: Robot, t: int) -> None:
         body: dict[str, Any] = {"node": rb.node}
@@ -376,7 +339,7 @@ class Run:
                     if not self.release:
                         print("note: routes carry no 'released_until': robots follow the "
                               "timetable (release: false)", flush=True)
-                rb.route = _copy(route)
+                rb.route = route_copy(route)
                 if route["steps"][0]["node"] != rb.node:
                     raise SystemExit(f"{rb.agv_id}: route starts at "
                                      f"{route['steps'][0]['node']}, robot at {rb.node}")
@@ -395,7 +358,7 @@ class Run:
             elif r.status_code in (409, 503):
                 self.stats[f"refusals_{r.status_code}"] += 1
                 with contextlib.suppress(ValueError, AttributeError):
-                    self.refusal_reasons[_reason(r.json().get("detail", ""))] += 1
+                    self.refusal_reasons[refusal_kind(r.json().get("detail", ""))] += 1
                 rb.refusals += 1
                 rb.retry_tick = t + round(RETRY_S * self.per_s)
                 if rb.refusals >= DROP_AFTER and rb.errand == 0 and rb.task is not None:
@@ -428,7 +391,7 @@ class Run:
             if rb is not None and rb.route is not None and \
                     abs(route["start_time"] - rb.route["start_time"]) < EPS and \
                     route["goal"] == rb.route["goal"]:
-                rb.route = _copy(route)
+                rb.route = route_copy(route)
 
     def departures(self, t: int) -> None:
         if self.release and self.dirty and any(
