@@ -9,7 +9,7 @@ are derived from its windows and cached until they change. Every window has an i
 from __future__ import annotations
 
 import math
-from bisect import bisect_left, bisect_right, insort_right
+from bisect import bisect_left, insort_right
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 from typing import Any
@@ -92,32 +92,46 @@ def _take_out(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
 
 
 def _place(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
-    """Give a new window its place in the order of its node or lane: where its start falls
-    among the others (once re-timing has settled, starts and order agree), as a number
-    between its neighbours' orders (its own start when that fits, so orders stay close to
-    times)."""
-    i = bisect_right(bucket, window.start, key=_start_key)
-    lo, hi = _neighbours(bucket, i)
-    if lo < window.start < hi or (window.start == -INF and i == 0 and hi > -INF):
+    """Give a new window its place in the order of its node or lane: after every window
+    that starts no later, before every one that starts later, as a number between those
+    orders (its own start when that fits, so orders stay close to times).
+
+    The bounds are read from the orders themselves, not from the windows' neighbours by
+    start: while a window is blocked it keeps the start it had (its end is unknown), so
+    starts and orders may disagree there, and a window put between two neighbours by
+    start could land behind a window it passes first (a passing-order cycle)."""
+    lo, hi = _bounds(bucket, window.start)
+    if lo < window.start < hi or (window.start == -INF and lo == -INF and hi > -INF):
         window.order = window.start
         return
     if lo < hi and _between(lo, hi) is None:
         _renumber(bucket)  # no float left between the two
-        lo, hi = _neighbours(bucket, i)
-    order = _between(lo, hi) if lo < hi else None
+        lo, hi = _bounds(bucket, window.start)
+    if lo >= hi:
+        # Not a settled order (a window that starts later is ordered before one that
+        # starts earlier): after those that start no later, as their times say.
+        hi = min((o for w in bucket if (o := _order_key(w)) > lo), default=INF)
+    order = _between(lo, hi)
     window.order = window.start if order is None else order
+
+
+def _bounds(bucket: Bucket, start: float) -> tuple[float, float]:
+    """The highest order of the windows that start no later than `start`, the lowest of
+    those that start later (±∞ where there are none)."""
+    lo, hi = -INF, INF
+    for w in bucket:
+        order = _order_key(w)
+        if w.start <= start:
+            lo = max(lo, order)
+        else:
+            hi = min(hi, order)
+    return lo, hi
 
 
 def _renumber(bucket: Iterable[NodeWindow | LaneWindow]) -> None:
     """Number a whole order again, 0, 1, 2, …, keeping it."""
     for n, w in enumerate(sorted(bucket, key=_order_key)):
         w.order = float(n)
-
-
-def _neighbours(bucket: Bucket, i: int) -> tuple[float, float]:
-    lo = _order_key(bucket[i - 1]) if i > 0 else -INF
-    hi = _order_key(bucket[i]) if i < len(bucket) else INF
-    return lo, hi
 
 
 def _between(lo: float, hi: float) -> float | None:
