@@ -29,7 +29,8 @@
                 dispatch.Dispatcher (passing order, release — remembered per route until
                 what it read changes —, holds pending or active, propagation)
     state       fleet.Fleet (one map: plan+commit under its own lock, snapshots for
-                readers), registry.MapRegistry, events.EventLog
+                readers), registry.MapRegistry, events.EventLog; checkpoint (every
+                change all or nothing: what a failed one touched is put back)
     durability  journal (what each change records, the Store protocol, map specs),
                 replay (apply a recorded change, capture and restore a fleet)
     errors      errors: the exception tree, format_span for messages

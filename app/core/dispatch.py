@@ -125,6 +125,10 @@ class Dispatcher:
         #: What each AGV's last release read (`_unchanged`).
         self._released: dict[str, _Released] = {}
 
+    def forget_releases(self) -> None:
+        """Forget what the releases read (`_unchanged`): the state they read was put back."""
+        self._released.clear()
+
     def model_for(self, vehicle: VehicleProfile | None) -> ExecutionModel:
         """The execution model that times a vehicle of this profile (None: the map's)."""
         if vehicle is None or vehicle == self.model.profile:

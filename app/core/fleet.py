@@ -9,11 +9,12 @@ import math
 import threading
 import time
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, astuple, dataclass, replace
 from typing import Any, TypeVar
 
 from app.core import batch, engine
+from app.core.checkpoint import Checkpoint
 from app.core.closures import Closure
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
@@ -47,7 +48,6 @@ from app.core.search_stats import PlanningBudget
 __all__ = ["OPTIMISTIC_TRIES", "UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Planned",
            "Report"]
 
-_V = TypeVar("_V")
 _A = TypeVar("_A")
 _B = TypeVar("_B")
 _C = TypeVar("_C")
@@ -107,25 +107,6 @@ class Report:
     route: Route
 
 
-@dataclass(slots=True)
-class _Saved:
-    """The fleet's state before a change that may have to be rolled back (`_save`)."""
-
-    windows: list[NodeWindow | LaneWindow]
-    next_id: int
-    #: Each route object with a copy of its contents (rolled back in place: whoever
-    #: holds the object sees it as it was).
-    routes: dict[str, tuple[Route, Route]]
-    idle: dict[str, IdleAgv]
-    closures: dict[str, Closure]
-    next_closure: int
-    hold_pending: dict[str, bool]
-    closure_pending: dict[str, bool]
-    retimings: int
-    vehicles: dict[str, VehicleProfile]
-    movable: set[str]
-
-
 class Fleet(FleetClosures):
     """All the AGVs of one map. Methods take node ids as the client gives them (closures:
     fleet_closures.py)."""
@@ -176,6 +157,8 @@ class Fleet(FleetClosures):
         self.retimings = 0
         #: Changes so far: a search planned outside the lock commits only if it is the same.
         self._version = 0
+        #: The change being made (`_changing`), to put back if it fails.
+        self._checkpoint: Checkpoint | None = None
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
         self.dispatch.closures = self.closures
@@ -213,8 +196,8 @@ class Fleet(FleetClosures):
             self._check_vehicle(vehicle)
         s, g = self.map.index(start), self.map.index(goal)
         t0 = self.clock() if start_time is None else float(start_time)
-        # Under the lock throughout: the make-way routes and the request are one change.
-        with self._lock:
+        # One change throughout: the make-way routes and the request.
+        with self._changing():
             request = self._plan_request(agv_id, s, g, t0, start_heading, algorithm,
                                          heuristic, vehicle)
             try:
@@ -254,7 +237,7 @@ class Fleet(FleetClosures):
         s, g = self.map.index(start), self.map.index(goal)
         t0 = self.clock() if start_time is None else float(start_time)
         if replan:
-            with self._lock:
+            with self._changing():
                 route, record = self._replan(agv_id, s, g, start_heading, algorithm,
                                              heuristic, dry_run)
                 if record is not None:
@@ -344,9 +327,11 @@ class Fleet(FleetClosures):
         if not dry_run:
             records = [{"agv": p.route.agv_id, "route": route_record(p.route)}
                        for p in found.planned]
-            for planned in found.planned:
-                self._commit(planned)
-            self._record("batch.commit", agvs=[r["agv"] for r in records], routes=records)
+            with self._changing():
+                for planned in found.planned:
+                    self._commit(planned)
+                self._record("batch.commit", agvs=[r["agv"] for r in records],
+                             routes=records)
         by_agv = {p.route.agv_id: p.route.snapshot() for p in found.planned}
         return [by_agv[item.agv_id] for item in items], found
 
@@ -416,7 +401,7 @@ class Fleet(FleetClosures):
 
     def patch_agv(self, agv_id: str, movable: bool | None = None) -> IdleAgv | Route:
         """Change an AGV's attributes (not its route or windows): `movable`."""
-        with self._lock:
+        with self._changing():
             if self._is_new(agv_id):
                 raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
             if movable is not None:
@@ -496,8 +481,9 @@ class Fleet(FleetClosures):
         """Commit a planned route (unless a dry run), under the lock."""
         if not dry_run:
             record = route_record(planned.route)  # as planned: commit may re-time it
-            self._commit(planned)
-            self._record("route.commit", agv=planned.route.agv_id, route=record)
+            with self._changing():
+                self._commit(planned)
+                self._record("route.commit", agv=planned.route.agv_id, route=record)
             return planned.route.snapshot()
         return planned.route  # a dry run's route is nobody else's: no copy needed
 
@@ -688,7 +674,7 @@ class Fleet(FleetClosures):
         Confirmed maps: the route is cut at its stop point (its breakdown node, else its
         last released step) and everything beyond is freed; the AGV drives there and then
         stands idle there."""
-        with self._lock:
+        with self._changing():
             route = self._route_of(agv_id)
             if self.confirmed and route.reported < len(route.steps) - 1:
                 route = self._cut(route)
@@ -746,7 +732,7 @@ class Fleet(FleetClosures):
         """The AGV reached `node` (step `step` of its route) at `time`: the windows it has
         left are freed, its timetable (and the ones behind it) re-timed if it is late or
         early, and the releases extended."""
-        with self._lock:
+        with self._changing():
             route = self._route_of(agv_id)
             if self.confirmed and time is None:
                 raise InvalidRequest("on a confirmed map a progress report needs its 'time'")
@@ -814,7 +800,7 @@ class Fleet(FleetClosures):
         clock moves; on timetable maps the AGV's windows that ended by then are freed (v1).
         """
         at_time = float(at_time)
-        with self._lock:
+        with self._changing():
             route = self._route_of(agv_id)
             self._advance_clock(at_time)
             released = 0
@@ -863,7 +849,7 @@ class Fleet(FleetClosures):
         """The AGV stands at `node` (its last reported one by default, or a later released
         step it stopped at) and cannot leave before `until` (None: broken down, it holds
         the node with no end). Its timetable and every one behind it are re-timed."""
-        with self._lock:
+        with self._changing():
             route = self._route_of(agv_id)
             k = route.reported
             if node is not None:
@@ -905,7 +891,7 @@ class Fleet(FleetClosures):
     def advance_clock(self, at_time: float,
                       expired: list[dict[str, Any]] | None = None) -> float:
         """A heartbeat: the map's clock moves to `at_time` (never back)."""
-        with self._lock:
+        with self._changing():
             self._advance_clock(float(at_time))
             self.dispatch.release_all()
             self._record("clock", time=float(at_time), **self._expire_make_way(expired))
@@ -974,7 +960,7 @@ class Fleet(FleetClosures):
         index = self.map.index(node)
         parsed = self.map.parse_heading(heading)
         start = -math.inf if since is None else float(since)
-        with self._lock:
+        with self._changing():
             blockers = self.table.node_blockers(index, start, math.inf, exclude=agv_id)
             if self.confirmed:
                 # A fact: routes ordered after it there are blocked, unless one may already
@@ -1016,7 +1002,7 @@ class Fleet(FleetClosures):
         self.dispatch.release_all()
 
     def remove_agv(self, agv_id: str) -> None:
-        with self._lock:
+        with self._changing():
             if agv_id not in self.routes and agv_id not in self.idle:
                 raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
             self.routes.pop(agv_id, None)
@@ -1035,7 +1021,7 @@ class Fleet(FleetClosures):
         stop = math.inf if end is None else float(end)
         if not math.isfinite(start) or stop <= start:
             raise InvalidRequest("a hold needs a finite start before its end")
-        with self._lock:
+        with self._changing():
             blockers = self.table.node_blockers(index, start, stop, exclude=holder)
             if blockers:
                 b = blockers[0]
@@ -1054,7 +1040,7 @@ class Fleet(FleetClosures):
             return replace(window)
 
     def remove_hold(self, window_id: str) -> NodeWindow:
-        with self._lock:
+        with self._changing():
             window = self.table.get(window_id)
             if not isinstance(window, NodeWindow):
                 raise NotFound(f"no reservation {window_id!r} on map {self.map_id!r}")
@@ -1120,7 +1106,7 @@ class Fleet(FleetClosures):
         after update `after`, which starts at that update's last released node (the
         stitching node); None when nothing was released since. Every update sent is
         remembered, so asking again for one gives it again."""
-        with self._lock:
+        with self._changing():
             route = self._route_of(agv_id)
             sent = route.order_updates
             if after is None:
@@ -1159,54 +1145,42 @@ class Fleet(FleetClosures):
 
     def prune(self, before: float) -> int:
         """Forget every window that ended before `before`."""
-        with self._lock:
+        with self._changing():
             count = self.table.prune(before)
             self._record("prune", before=before)
             return count
 
     # -- all or nothing ---------------------------------------------------------------------
-    def _save(self) -> _Saved:
-        """The state a change that may fail half-way goes back to (`_roll_back`)."""
-        windows, next_id = self.table.export()
-        return _Saved(windows, next_id,
-                      {a: (r, r.snapshot()) for a, r in self.routes.items()},
-                      {a: replace(i) for a, i in self.idle.items()},
-                      {i: c.copy() for i, c in self.closures.items()}, self.next_closure,
-                      dict(self.dispatch.hold_pending), dict(self.dispatch.closure_pending),
-                      self.retimings, dict(self.vehicles), set(self.movable))
-
-    def _roll_back(self, saved: object) -> None:
-        assert isinstance(saved, _Saved)
-        # A search planning outside the lock saw the change half-made: it must not commit.
-        self._version += 1
-        self.table = ReservationTable.restored(self.table.clearance, saved.windows,
-                                               saved.next_id)
-        # The same dicts (the dispatcher holds them), refilled.
-        for route, kept in saved.routes.values():
-            for name in Route.__slots__:
-                setattr(route, name, getattr(kept, name))
-        _refill(self.routes, {a: route for a, (route, _) in saved.routes.items()})
-        _refill(self.idle, saved.idle)
-        _refill(self.closures, saved.closures)
-        _refill(self.vehicles, saved.vehicles)
-        self.movable.clear()
-        self.movable.update(saved.movable)
-        _refill(self.dispatch.hold_pending, saved.hold_pending)
-        _refill(self.dispatch.closure_pending, saved.closure_pending)
-        self.dispatch.table = self.table
-        self.next_closure = saved.next_closure
-        self.retimings = saved.retimings
+    @contextlib.contextmanager
+    def _changing(self) -> Iterator[None]:
+        """One change, all or nothing (checkpoint.py): under the lock, its events held
+        back until it is done and recorded; on any error (a refusal half-way, a journal
+        that cannot write) the fleet is put back as it was and the events are dropped.
+        A change made inside another is part of it."""
+        with self._lock:
+            if self._checkpoint is not None:
+                yield
+                return
+            checkpoint = self._checkpoint = Checkpoint.take(self)
+            try:
+                with self.events.held():
+                    yield
+            except BaseException:
+                checkpoint.restore(self)
+                # A search planning outside the lock saw the change half-made: it must
+                # not commit.
+                self._version += 1
+                raise
+            else:
+                checkpoint.done(self)
+            finally:
+                self._checkpoint = None
 
     # -- durability: every change is recorded (journal.py; replay.py plays it back) --------
     def _record(self, op: str, **args: Any) -> None:
         """Every change ends here (under the lock): it is counted, then recorded."""
         self._version += 1
         self.journal.record(self.map_id, op, args)
-
-
-def _refill(live: dict[str, _V], kept: dict[str, _V]) -> None:
-    live.clear()
-    live.update(kept)
 
 
 def _of_a_route(window: NodeWindow | LaneWindow) -> bool:

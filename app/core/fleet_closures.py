@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+from contextlib import AbstractContextManager
 from typing import TYPE_CHECKING, Any
 
 from app.core.closures import (
@@ -46,8 +47,7 @@ class FleetClosures:
 
     if TYPE_CHECKING:
         def _record(self, op: str, **args: Any) -> None: ...
-        def _save(self) -> object: ...
-        def _roll_back(self, saved: object) -> None: ...
+        def _changing(self) -> AbstractContextManager[None]: ...
         def _announce(self, retimed: list[str], skip: str | None = None) -> None: ...
         def _replan_route(self, agv_id: str) -> tuple[Route, Any]: ...
         def _recommit_replan(self, route: Route) -> None: ...
@@ -68,16 +68,10 @@ class FleetClosures:
         lane_parts = self._lanes_named(lanes)
         if not node_parts and not lane_parts:
             raise InvalidRequest("a closure needs at least one node or lane")
-        with self._lock:
-            saved = self._save()
-            try:
-                with self.events.held():
-                    closure = self._place_closure(node_parts, lane_parts, start, stop, reason)
-                    records = self._replan_around(closure, replan, replanned)
-                    self.dispatch.release_all()
-            except CoreError:
-                self._roll_back(saved)
-                raise
+        with self._changing():  # all or nothing: a refused re-plan takes the closure back
+            closure = self._place_closure(node_parts, lane_parts, start, stop, reason)
+            records = self._replan_around(closure, replan, replanned)
+            self.dispatch.release_all()
             self._record("closure.add", nodes=list(nodes), lanes=[list(lane) for lane in lanes],
                          start=start, end=end, reason=reason, replanned=records)
             return closure.view(self.dispatch.closure_waits(closure))
@@ -229,7 +223,7 @@ class FleetClosures:
 
     def remove_closure(self, closure_id: str) -> Closure:
         """Reopen: the closure's parts go; what waited behind them goes on."""
-        with self._lock:
+        with self._changing():
             closure = self.closures.get(closure_id)
             if closure is None:
                 raise NotFound(f"no closure {closure_id!r} on map {self.map_id!r}")

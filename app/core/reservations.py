@@ -66,6 +66,11 @@ class LaneWindow:
     order: float | None = None
 
 
+#: One logged change of a tracked table: ("added", id), ("removed", a copy of the window)
+#: or ("orders", what a renumbering changed).
+_Step = tuple[str, "str | NodeWindow | LaneWindow | Renumbered"]
+
+
 def _start_key(window: NodeWindow | LaneWindow) -> float:
     return window.start
 
@@ -91,7 +96,11 @@ def _take_out(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
     raise ValueError(f"window {window.id} is not where its start puts it")
 
 
-def _place(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
+#: Orders a renumbering changed: (window id, its order before), for an undo.
+Renumbered = list[tuple[str, float | None]]
+
+
+def _place(bucket: Bucket, window: NodeWindow | LaneWindow, log: Renumbered) -> None:
     """Give a new window its place in the order of its node or lane: after every window
     that starts no later, before every one that starts later, as a number between those
     orders (its own start when that fits, so orders stay close to times).
@@ -105,7 +114,7 @@ def _place(bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
         window.order = window.start
         return
     if lo < hi and _between(lo, hi) is None:
-        _renumber(bucket)  # no float left between the two
+        _renumber(bucket, log)  # no float left between the two
         lo, hi = _bounds(bucket, window.start)
     if lo >= hi:
         # Not a settled order (a window that starts later is ordered before one that
@@ -128,9 +137,10 @@ def _bounds(bucket: Bucket, start: float) -> tuple[float, float]:
     return lo, hi
 
 
-def _renumber(bucket: Iterable[NodeWindow | LaneWindow]) -> None:
-    """Number a whole order again, 0, 1, 2, …, keeping it."""
+def _renumber(bucket: Iterable[NodeWindow | LaneWindow], log: Renumbered) -> None:
+    """Number a whole order again, 0, 1, 2, …, keeping it (the old numbers go to `log`)."""
     for n, w in enumerate(sorted(bucket, key=_order_key)):
+        log.append((w.id, w.order))
         w.order = float(n)
 
 
@@ -169,6 +179,8 @@ class ReservationTable:
         self._next_id = 1
         #: The same windows as flat arrays for the compiled engine (None: not built).
         self.native = WindowArrays(clearance) if native_built() else None
+        #: While a change is tracked (`track`): how to take back each step of it.
+        self._undo: list[_Step] | None = None
 
     # -- adding and removing ---------------------------------------------------------------
     def next_id(self) -> str:
@@ -189,9 +201,44 @@ class ReservationTable:
         table._next_id = next_id
         return table
 
+    # -- taking a change back ----------------------------------------------------------------
+    def track(self) -> int:
+        """Log every change from now on (`undo` takes them back; `untrack` forgets them);
+        returns the next id number, for `undo`."""
+        self._undo = []
+        return self._next_id
+
+    def untrack(self) -> None:
+        self._undo = None
+
+    def undo(self, next_id: int) -> None:
+        """Take back every change since `track`, last first: the same windows with the
+        same fields and places in their orders, and the same next id."""
+        steps, self._undo = self._undo or [], None
+        for kind, what in reversed(steps):
+            if kind == "added":
+                assert isinstance(what, str)
+                self.remove(what)
+            elif kind == "removed":
+                assert isinstance(what, (NodeWindow, LaneWindow))
+                self.add(what)  # keeps its order
+            else:
+                assert isinstance(what, list)
+                for window_id, order in reversed(what):
+                    self._by_id[window_id].order = order
+        self._next_id = next_id
+
+    def _place(self, bucket: Bucket, window: NodeWindow | LaneWindow) -> None:
+        log: Renumbered = []
+        _place(bucket, window, log)
+        if log and self._undo is not None:
+            self._undo.append(("orders", log))
+
     def add(self, window: NodeWindow | LaneWindow) -> None:
         # Every commit adds a route's windows one by one: no container is made unless it
         # is missing (setdefault would build one per call).
+        if self._undo is not None:
+            self._undo.append(("added", window.id))
         self._by_id[window.id] = window
         ids = self._by_holder.get(window.holder)
         if ids is None:
@@ -204,7 +251,7 @@ class ReservationTable:
             if bucket is None:
                 bucket = self._nodes[node] = []
             if window.order is None:
-                _place(bucket, window)
+                self._place(bucket, window)
             _insert(bucket, window)
             counts = self._holder_nodes.get(window.holder)
             if counts is None:
@@ -222,7 +269,7 @@ class ReservationTable:
             if lanes is None:
                 lanes = self._lanes[lane] = []
             if window.order is None:
-                _place(lanes, window)
+                self._place(lanes, window)
             _insert(lanes, window)
             longest = self._lane_longest.get(lane, 0.0)
             self._lane_longest[lane] = max(longest, window.end - window.start)
@@ -239,12 +286,17 @@ class ReservationTable:
         hi = following[0] if following else INF
         order = _between(after, hi)
         if order is None:  # no float left between them
-            _renumber(bucket)
+            log: Renumbered = []
+            _renumber(bucket, log)
+            if self._undo is not None:
+                self._undo.append(("orders", log))
             return self.order_after(node, float(sum(o <= after for o in orders)) - 1.0)
         return order
 
     def remove(self, window_id: str) -> NodeWindow | LaneWindow:
         window = self._by_id.pop(window_id)
+        if self._undo is not None:  # a copy: `update` changes the object itself
+            self._undo.append(("removed", replace(window)))
         self._endless.pop(window_id, None)
         if self.native is not None:
             self.native.remove(window_id)
