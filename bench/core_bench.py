@@ -45,6 +45,8 @@ from common import (
     write_json,
 )
 
+from app.core.checkpoint import Checkpoint
+
 MAP = "warehouse-10-20-10-2-1"
 TOL = 1e-6
 TARGET_RATIO = 0.45
@@ -145,6 +147,14 @@ def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
              if "expanded" in a and "expanded" in b]
     ratio = sum(a for a, _ in pairs) / max(1, sum(b for _, b in pairs))
     warm_p50 = table["exact (warm)"]["ms_p50"]
+    # What every change now pays before it starts (app/core/checkpoint.py: the routes'
+    # fields copied, the table's undo log opened), beside a warm plan of the same table.
+    checkpoint_ms = []
+    for _ in range(200):
+        t0 = time.perf_counter()
+        with fleet._lock:
+            Checkpoint.take(fleet).done(fleet)
+        checkpoint_ms.append((time.perf_counter() - t0) * 1000)
     return {
         "map": MAP, "profile": profile_text(profile), "agvs": agvs, "seed": seed,
         "background": vars(bg), "windows": len(fleet.table), "queries": queries,
@@ -156,6 +166,8 @@ def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
         "exact_graph_build_ms": graph_ms, "seconds": seconds,
         "mean_travel_s": mean(r["travel"] for r in exact if "travel" in r),
         "limits": limits,
+        "checkpoint_ms_p50": pct(checkpoint_ms, 50),
+        "checkpoint_to_warm_plan": pct(checkpoint_ms, 50) / warm_p50 if warm_p50 else None,
     }
 
 
@@ -176,6 +188,8 @@ def print_traffic(res: dict[str, Any]) -> None:
           f"{res['warm_p50_ms']:.2f} ms (target ≤ {TARGET_WARM_P50_MS} ms: "
           f"{'met' if res['warm_ok'] else 'MISSED'}); arrival mismatches: "
           f"{res['arrival_mismatches']}")
+    print(f"a change's checkpoint: p50 {res['checkpoint_ms_p50']:.3f} ms with "
+          f"{res['agvs']} routes = {res['checkpoint_to_warm_plan']:.3f} × the warm plan's p50")
 
 
 def empty(pairs: int = 150, seed: int = 1, limits: dict[str, int] | None = None

@@ -46,11 +46,6 @@ class Checkpointed(Protocol):
     retimings: int
 
 
-def _copied(value: object) -> object:
-    """A route field as it must be kept: its lists are changed in place (order updates)."""
-    return list(value) if isinstance(value, list) else value
-
-
 @dataclass(slots=True)
 class Checkpoint:
     """The fleet before a change; the table logs what the change does to it."""
@@ -74,7 +69,9 @@ class Checkpoint:
         """Checkpoint the fleet and start the table's log (end it with `restore` or
         `done`)."""
         return cls(
-            {a: (r, tuple(map(_copied, _route_values(r)))) for a, r in fleet.routes.items()},
+            # The fields alone, not copies: a route's lists are replaced, never changed in
+            # place (so a change costs a tuple per route, not a copy of its steps).
+            {a: (r, _route_values(r)) for a, r in fleet.routes.items()},
             dict(fleet.idle),  # (an IdleAgv is replaced, never changed)
             {i: c.copy() for i, c in fleet.closures.items()} if fleet.closures else {},
             dict(fleet.vehicles), set(fleet.movable),
@@ -90,7 +87,7 @@ class Checkpoint:
         fleet.table.undo(self.next_window_id)
         for route, values in self.routes.values():
             for name, value in zip(_ROUTE_FIELDS, values, strict=True):
-                setattr(route, name, _copied(value))
+                setattr(route, name, value)
         # The same dicts, refilled: the dispatcher holds them.
         _refill(fleet.routes, {a: route for a, (route, _) in self.routes.items()})
         _refill(fleet.idle, self.idle)

@@ -1110,8 +1110,8 @@ class Fleet(FleetClosures):
             route = self._route_of(agv_id)
             sent = route.order_updates
             if after is None:
-                if not sent:
-                    sent.append(route.released_until)
+                if not sent:  # (a new list, never one changed in place: checkpoint.py)
+                    route.order_updates = [route.released_until]
                     self._record("order.sent", agv=agv_id, after=None)
                 return OrderUpdate(route.snapshot(), 0, 0, route.released_until)
             if after >= len(sent):
@@ -1122,7 +1122,7 @@ class Fleet(FleetClosures):
                 released = sent[update]
             elif route.released_until > sent[after]:
                 released = route.released_until
-                sent.append(released)
+                route.order_updates = [*sent, released]
                 self._record("order.sent", agv=agv_id, after=after)
             else:
                 return None
