@@ -6,7 +6,8 @@
     rules       conflicts: each §4 rule once, as a test between windows and as what a
                 search avoids (free intervals, forbidden departures), TIME_EPS
     table       reservations.ReservationTable (node and lane windows, safe intervals,
-                each window's place in the passing order)
+                each window's place in the passing order); windows (the window records
+                themselves, plain data)
     intervals   intervals: sets of departure times (intersect, subtract, union)
     planning    planner.plan_route (sipp or paper, any heuristic; the route and its
                 validated windows), environment.PlanRequest (what one request asks),
@@ -14,6 +15,7 @@
                 budget), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
                 (HeuristicCache; ExactTable, CoordinateTable); engine: which SIPP
                 runs, the compiled one (native/, native_arrays) or sipp.py
+                (engine_choice: which one, a leaf every planner module may ask)
     batches     batch.plan_batch (a wave of requests planned together on a scratch table,
                 the order changed priority-based-search style; Fleet.plan_batch commits)
     make way    make_way.plan_make_way (a request and the movable idle AGVs in its way,

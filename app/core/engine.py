@@ -3,7 +3,8 @@
 Two engines plan the default `sipp` algorithm, with the same result: `native`, the C++
 search of native/sipp.cpp (the default once built), and `python`, app/core/sipp.py over
 search.astar, kept as the reference the tests hold the native one to.
-`AGV_PLANNING_ENGINE=native|python` picks one at start, `use()` in code.
+`AGV_PLANNING_ENGINE=native|python` picks one at start, `use()` in code
+(engine_choice.py).
 
 A native request hands over arrays only: the map's and the profile's arc times (built once
 per map and profile, below), the heuristic table's typed arrays as they are, and the
@@ -19,17 +20,16 @@ searches go on meanwhile, changes wait for it — and commits only if nothing ch
 from __future__ import annotations
 
 import math
-import os
 import time
 from array import array
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from typing import Any
 
 try:
     from app.core import _engine
 except ImportError:  # not built: the Python engine only
     _engine = None  # type: ignore[assignment]
+from app.core.engine_choice import ENGINES, selected, set_engine, use
 from app.core.environment import PlanRequest
 from app.core.errors import PlanningBudgetExceeded
 from app.core.heuristics import CoordinateTable, ExactTable, HeuristicTable
@@ -40,49 +40,10 @@ from app.core.search_stats import SearchStats
 
 __all__ = ["ENGINES", "native_built", "plan_native", "selected", "set_engine", "use"]
 
-ENGINES = ("native", "python")
 _TIE_BUDGET = 2000  # search.astar's default
 _NO_COUNTS = array("H")
 _NO_VALUES = array("d")
 _NAN = math.nan
-
-
-def _from_environment() -> str:
-    name = os.environ.get("AGV_PLANNING_ENGINE", "").strip().lower()
-    if not name:
-        return "native" if native_built() else "python"
-    if name not in ENGINES:
-        raise ValueError(f"AGV_PLANNING_ENGINE must be one of {', '.join(ENGINES)}, "
-                         f"got {name!r}")
-    return name
-
-
-_selected = _from_environment()
-
-
-def selected() -> str:
-    """The engine `plan_route` runs for `sipp`: native only where it is built."""
-    return _selected if native_built() else "python"
-
-
-def set_engine(name: str) -> None:
-    global _selected
-    if name not in ENGINES:
-        raise ValueError(f"the planning engine must be one of {', '.join(ENGINES)}")
-    if name == "native" and not native_built():
-        raise ValueError("the native planning engine is not built (pip install the package)")
-    _selected = name
-
-
-@contextmanager
-def use(name: str) -> Iterator[None]:
-    """Run the block with another engine (tests and benchmarks; not thread-local)."""
-    before = _selected
-    set_engine(name)
-    try:
-        yield
-    finally:
-        set_engine(before)
 
 
 def _buffer(values: Sequence[float] | Sequence[int], code: str) -> array[Any]:

@@ -25,8 +25,8 @@ from app.core.conflicts import TIME_EPS
 from app.core.errors import InvalidProfile
 from app.core.graph import Arc, WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
-from app.core.reservations import LaneWindow, NodeWindow
 from app.core.route import Route, Step
+from app.core.windows import WindowColumns
 
 __all__ = [
     "MODES",
@@ -186,31 +186,6 @@ def _arc(wmap: WarehouseMap, tail: int, head: int) -> Arc:
     arc = wmap.arc_between(tail, head)
     assert arc is not None, "consecutive steps of a route are joined by an arc"
     return arc
-
-
-@dataclass(frozen=True, slots=True)
-class WindowColumns:
-    """A route's windows as columns: its steps with their [start, end] spans (node
-    windows) and, on timetable maps, the arc into each step after the first and the
-    departure onto it (its lane window runs from there to the step's arrival)."""
-
-    agv_id: str
-    steps: list[Step]
-    spans: list[tuple[float, float]]
-    arcs: list[Arc]
-    departures: list[float]
-    lane_class: int
-
-    def objects(self) -> tuple[list[NodeWindow], list[LaneWindow]]:
-        steps, agv = self.steps, self.agv_id
-        nodes = [NodeWindow("", "route", agv, step.node, start, end, step.atime,
-                            step.dtime, step.tnode, i)
-                 for i, (step, (start, end)) in enumerate(zip(steps, self.spans,
-                                                              strict=True))]
-        lanes = [LaneWindow("", agv, arc.lane, arc.direction * self.lane_class, arc.index,
-                            self.departures[i], steps[i + 1].atime, i)
-                 for i, arc in enumerate(self.arcs)]
-        return nodes, lanes
 
 
 @dataclass(slots=True)

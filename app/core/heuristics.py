@@ -27,6 +27,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from app.core.engine_choice import selected
 from app.core.errors import InvalidMap
 from app.core.graph import WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
@@ -288,9 +289,7 @@ def _counts(values: np.ndarray) -> array[int]:
 
 def _native() -> bool:
     """Whether the native engine plans (then it builds the exact tables too)."""
-    from app.core import engine  # here: engine imports environment, which imports this
-
-    return engine.selected() == "native"
+    return selected() == "native"
 
 
 def build_table(

@@ -29,8 +29,7 @@ except ImportError:  # not built (a source tree without `pip install`): Python e
     _engine = None  # type: ignore[assignment]
 
 if TYPE_CHECKING:
-    from app.core.execution import WindowColumns
-    from app.core.reservations import LaneWindow, NodeWindow
+    from app.core.windows import LaneWindow, NodeWindow, WindowColumns
 
 __all__ = ["WindowArrays", "exact_tables", "map_arrays", "native_built"]
 

@@ -11,59 +11,16 @@ from __future__ import annotations
 import math
 from bisect import bisect_left, insort_right
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 from app.core.conflicts import FREE, TIME_EPS, SafeIntervals, free_intervals, overlaps
 from app.core.native_arrays import WindowArrays, native_built
+from app.core.windows import LaneWindow, NodeWindow
 
 __all__ = ["LaneWindow", "NodeWindow", "ReservationTable"]
 
 INF = math.inf
-
-
-@dataclass(slots=True)
-class NodeWindow:
-    id: str
-    kind: str  # "route" | "idle" | "hold" | "closure"
-    holder: str
-    node: int
-    start: float  # -inf: since always
-    end: float  # inf: no end
-    atime: float | None = None
-    dtime: float | None = None
-    tnode: bool | None = None
-    step: int | None = None  # index of the route step that holds it
-    #: Confirmed maps: a released, unpassed step; nothing new may be placed before it.
-    released: bool = False
-    #: Its route has no finite timetable here (behind a breakdown): it holds with no end.
-    blocked: bool = False
-    #: Its place in the node's passing order, fixed when it is added (§7: re-timing moves
-    #: windows, never reorders them). Set by the table.
-    order: float | None = None
-
-    @property
-    def lo(self) -> float:
-        """Where it holds the node from for anyone placing something new."""
-        return -INF if self.released else self.start
-
-    @property
-    def hi(self) -> float:
-        return INF if self.blocked else self.end
-
-
-@dataclass(slots=True)
-class LaneWindow:
-    id: str
-    holder: str
-    lane: int
-    direction: int
-    arc: int
-    start: float  # departure from the arc's tail
-    end: float  # arrival at its head
-    step: int  # index of the route step the lane leaves from
-    #: Its place in the lane's order of traversals, fixed when it is added.
-    order: float | None = None
 
 
 #: One logged change of a tracked table: ("added", id), ("removed", a copy of the window)
