@@ -375,7 +375,8 @@ class Adapter:
         return out
 
     def planning_point(self, sim: LeagueSim, t: int) -> None:
-        claimed = self.claimed(sim) if self.scheduler == "free-goals" else set()
+        claimed = self.claimed(sim) if self.scheduler in ("free-goals", "prefer-free") \
+            else set()
         for body, a in zip(sim.bodies, self.agents, strict=True):
             if not self.free(body, a) or not sim.pool:
                 continue
@@ -383,10 +384,13 @@ class Adapter:
             if claimed:
                 # The WMS's side (fair game): a task whose first errand a route would be
                 # refused at waits for a robot that can have it.
-                choices = [k for k in choices if self.inst.tasks[k][0] not in claimed
-                           or self.inst.tasks[k][0] == body.cell]
-                if not choices:
+                free = [k for k in choices if self.inst.tasks[k][0] not in claimed
+                        or self.inst.tasks[k][0] == body.cell]
+                if not free and self.scheduler == "free-goals":
                     continue
+                # prefer-free: where every revealed task's errand is claimed, the nearest
+                # all the same (a robot left idle finishes nothing either).
+                choices = free or choices
             if self.readings["ties"] == "id":
                 best = min(choices, key=lambda k: (self.distance(self.inst.tasks[k][0],
                                                                  body.cell), k))
@@ -559,8 +563,13 @@ class Adapter:
 
 def rules_label(readings: dict[str, str], make_way: bool, scheduler: str = "adapter") -> str:
     r = readings
-    choice = ("nearest revealed task per free robot" if scheduler == "adapter" else
-              "nearest revealed task whose errand no route, task or (hold) robot claims")
+    choice = {
+        "adapter": "nearest revealed task per free robot",
+        "free-goals": "nearest revealed task whose errand no route, task or (hold) robot "
+                      "claims",
+        "prefer-free": "nearest revealed task whose errand no route, task or (hold) robot "
+                       "claims, else the nearest",
+    }[scheduler]
     return ("league (ticks; every action agentCounter ticks; planning points every "
             "agentCounter ticks; errands done at the end of the tick the robot stands on "
             "them, in place the tick after assignment; delays freeze at once, mid-move "
@@ -699,11 +708,13 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--instance", required=True, type=Path)
     parser.add_argument("--ticks", type=int, required=True)
-    parser.add_argument("--scheduler", choices=("adapter", "free-goals"), default="adapter",
+    parser.add_argument("--scheduler", choices=("adapter", "free-goals", "prefer-free"),
+                        default="adapter",
                         help="task choice: the league adapter's (nearest revealed task, "
                         "the calibrated one), or free-goals (the nearest whose first "
                         "errand no route in progress, no assigned task and, without "
-                        "make-way, no robot holds: the WMS's side, not the service's)")
+                        "make-way, no robot holds: the WMS's side, not the service's), "
+                        "or prefer-free (that one where there is one, else the nearest)")
     parser.add_argument("--seed", type=int, default=None,
                         help="delay generator seed (default: delayConfig's seed)")
     parser.add_argument("--p-delay", type=float, default=None,
