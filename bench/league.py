@@ -656,7 +656,8 @@ def play(inst: Instance, api: Api, *, ticks: int, seed: int | None = None,
         "kinematics_examples": checked["kinematics_examples"][:10],
         "deadlocks": adapter.deadlocks.count,
         "deadlock_cycles": adapter.deadlocks.cycles_seen,
-        "deadlock_cycle_sizes": adapter.deadlocks.cycle_sizes,
+        "deadlock_cycle_sizes": adapter.deadlocks.lasting_sizes,
+        "wait_cycles_seen_sizes": adapter.deadlocks.cycle_sizes,
         "freezes": adapter.deadlocks.freezes,
         "stopped_early": adapter.stopped_early,
         "planning_ms_p50": percentile(adapter.planning_ms, 50),
@@ -691,7 +692,8 @@ def table(res: dict[str, Any]) -> str:
                    f"{res['delays_reported']} reports)"),
         ("conflicts", f"{res['conflicts']} {res['conflicts_by_kind']}; kinematics "
                       f"{res['kinematics_errors']}"),
-        ("deadlocks", f"{res['deadlocks']} (cycles {res['deadlock_cycles']}, "
+        ("deadlocks", f"{res['deadlocks']} (cycles lasting ≥ 10 s "
+                      f"{len(res['deadlock_cycle_sizes'])} of {res['deadlock_cycles']} seen, "
                       f"freezes {len(res['freezes'])})"),
         ("wall s (http s)", f"{res['wall_s']:.1f} ({res['http_s']:.1f})"),
         ("requests", f"{res['requests_total']}: " + ", ".join(

@@ -505,7 +505,8 @@ class Run:
             "kinematics_examples": check["kinematics_examples"][:10],
             "deadlocks": self.deadlocks.count,
             "deadlock_cycles": self.deadlocks.cycles_seen,
-            "deadlock_cycle_sizes": self.deadlocks.cycle_sizes,
+            "deadlock_cycle_sizes": self.deadlocks.lasting_sizes,
+            "wait_cycles_seen_sizes": self.deadlocks.cycle_sizes,
             "freezes": self.deadlocks.freezes,
             "stopped_early": self.stopped_early,
             "delays": self.stats["delays"],
@@ -547,7 +548,8 @@ def table(res: dict[str, Any]) -> str:
         ("conflicts (executed)", f"{res['conflicts']} {res['conflicts_by_kind']}, "
                                  f"check clearance {res['check_clearance']:g}"),
         ("kinematics errors", str(res["kinematics_errors"])),
-        ("deadlocks", f"{res['deadlocks']} (cycles {res['deadlock_cycles']}, "
+        ("deadlocks", f"{res['deadlocks']} (cycles lasting ≥ 10 s "
+                      f"{len(res['deadlock_cycle_sizes'])} of {res['deadlock_cycles']} seen, "
                       f"freezes {len(res['freezes'])})"),
         ("delays", f"{res['delays']} drawn, {res['delays_at_a_route_node']} at a route node, "
                    f"{res['delays_reported']} reported"),

@@ -352,30 +352,41 @@ def cycles(graph: Mapping[str, Iterable[str]]) -> list[frozenset[str]]:
 
 @dataclass
 class DeadlockWatch:
-    """A run's deadlocks: wait-for cycles (each counted once, when it appears) and
-    stretches of `freeze_s` simulated seconds or more in which no robot moves while some
-    have work. Both harnesses (lifelong.py, league.py) feed it once a simulated second."""
+    """A run's deadlocks: wait-for cycles that last `freeze_s` simulated seconds or more
+    (a cycle seen in the harness's copies of the routes may be one moment's view: a copy
+    read before the answer that ended the wait; each cycle is counted once), and stretches
+    of `freeze_s` or more in which no robot moves while some have work. Every cycle seen
+    is counted too (`cycles_seen`), lasting or not. Both harnesses (lifelong.py,
+    league.py) feed it once a simulated second."""
 
     freeze_s: float = 10.0
     cycles_seen: int = 0
     cycle_sizes: list[int] = field(default_factory=list)
+    #: Cycles that lasted `freeze_s` (their sizes), the deadlocks among `cycles_seen`.
+    lasting_sizes: list[int] = field(default_factory=list)
     freezes: list[dict[str, float]] = field(default_factory=list)
-    active: set[frozenset[str]] = field(default_factory=set)
+    #: The cycles of the last look: when each was first seen, whether it is counted.
+    active: dict[frozenset[str], tuple[float, bool]] = field(default_factory=dict)
     frozen: bool = False
 
     @property
     def count(self) -> int:
-        return self.cycles_seen + len(self.freezes)
+        return len(self.lasting_sizes) + len(self.freezes)
 
     def waits(self, graph: Mapping[str, Iterable[str]], now_s: float) -> None:
         """The wait-for graph now (AGV → the AGVs it waits for)."""
         now = set(cycles(graph))
-        for c in now - self.active:
+        for c in now - set(self.active):
             self.cycles_seen += 1
             self.cycle_sizes.append(len(c))
-            if self.cycles_seen <= 5:
-                print(f"t={now_s:.1f} s: wait-for cycle {sorted(c)}", flush=True)
-        self.active = now
+        self.active = {c: self.active.get(c, (now_s, False)) for c in now}
+        for c, (since, counted) in self.active.items():
+            if not counted and now_s - since >= self.freeze_s:
+                self.active[c] = (since, True)
+                self.lasting_sizes.append(len(c))
+                if len(self.lasting_sizes) <= 5:
+                    print(f"t={now_s:.1f} s: wait-for cycle {sorted(c)} since "
+                          f"t={since:.1f} s", flush=True)
 
     def still(self, busy: bool, last_move_s: float, now_s: float,
               stop_after: float | None) -> str | None:

@@ -31,7 +31,7 @@ from league_rules import (  # noqa: E402
     NullController,
     rotation_towards,
 )
-from lifelong_sim import DelayModel, heading_of, load_instance  # noqa: E402
+from lifelong_sim import DeadlockWatch, DelayModel, heading_of, load_instance  # noqa: E402
 
 from tests.support.apps import make_app  # noqa: E402
 
@@ -316,3 +316,18 @@ def test_a_made_way_route_is_driven_and_keeps_the_robot_busy(tmp_path: Path,
     assert adapter.request(sim, b1, 2) == WAIT and a1.waited_ticks == 1
     a1.step = 2
     assert adapter.free(b1, a1)
+
+
+def test_a_deadlock_is_a_wait_for_cycle_that_lasts() -> None:
+    """A cycle seen for a moment (a copy of a route read before the answer that ended its
+    wait) is counted as seen, not as a deadlock; one that lasts the freeze time is a
+    deadlock, counted once however long it lasts."""
+    watch = DeadlockWatch(freeze_s=10.0)
+    two = {"a": ["b"], "b": ["a"]}
+    watch.waits(two, 1.0)
+    watch.waits({}, 2.0)  # gone at the next look
+    assert (watch.cycles_seen, watch.count) == (1, 0)
+    for t in range(3, 30):
+        watch.waits({**two, "c": ["c"]} if t >= 5 else two, float(t))
+    assert watch.cycles_seen == 3 and sorted(watch.lasting_sizes) == [1, 2]
+    assert watch.count == 2
