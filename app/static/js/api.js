@@ -1,10 +1,12 @@
 // @ts-check
 /* api — HTTP to the service's REST contract (v1), JSON in and out, with the API key: a
- * 401/403 asks for a key and tries again. URLs are relative to the page, so the app may
- * live under a path prefix. Never throws: the answer says ok or the problem. */
+ * 401/403 asks for a key (key.js: the prompt main.js wires in) and tries again. URLs are
+ * relative to the page, so the app may live under a path prefix. Never throws: the answer
+ * says ok or the problem, and the caller (actions.js, sync.js) decides what to report.
+ * Imports no view. */
 
+import { askKey, forgetKey, getKey } from './key.js';
 import { state } from './store.js';
-import { askKey, forgetKey, getKey } from './view/key-dialog.js';
 
 /** @typedef {import('./types.js').ApiResult} ApiResult */
 

@@ -158,3 +158,10 @@ export function problemText(r) {
   if (detail && typeof detail !== 'string') detail = JSON.stringify(detail);
   return { title, detail: detail || '', errors };
 }
+
+/** A refused request in one line: what was asked, the problem's title and detail.
+ *  @param {string} what @param {ApiResult} r */
+export function refusalText(what, r) {
+  const p = problemText(r);
+  return `${what}: ${p.title}${p.detail ? ` — ${p.detail}` : ''}`;
+}

@@ -2,16 +2,23 @@
 /* live — the map's Server-Sent Events: open the stream (with the API key as access_token),
  * apply each event to the store, re-read what an event does not carry (batched: one re-read
  * and one redraw for a burst of events), and reconnect after a drop, resuming from the last
- * event id. What the browser test reads goes to probe.js. */
+ * event id. What the browser test reads goes to probe.js. What the user sees of the stream
+ * (its state in the header, the event log, a map gone) goes through the hooks main.js wires
+ * in (wireLive): no view here. */
 
 import { api, enc, mapPath } from './api.js';
+import { getKey } from './key.js';
 import { probe } from './probe.js';
+import { report } from './report.js';
 import { applyEvent, notify, setLastEventId, state } from './store.js';
 import { loadState, refreshAgvs } from './sync.js';
-import { logEvent } from './view/event-log.js';
-import { setLive } from './view/header.js';
-import { getKey } from './view/key-dialog.js';
-import { toast } from './view/toast.js';
+
+/**
+ * @typedef {object} LiveHooks
+ * @property {(kind: 'on' | 'off' | 'wait', text: string) => void} status the stream's state
+ * @property {(id: string, type: string, data: unknown) => void} logged an event received
+ * @property {() => Promise<void>} mapGone the shown map is gone from the service (show another)
+ */
 
 const EVENT_TYPES = ['route.committed', 'route.released', 'progress', 'hold.added',
   'hold.removed', 'agv.idle', 'agv.removed', 'reset',
@@ -22,18 +29,18 @@ const EVENT_TYPES = ['route.committed', 'route.released', 'progress', 'hold.adde
 let es = null;
 /** Failed (re)connections in a row: the wait before the next one grows with it. */
 let esRetry = 0;
-/** What to do when the shown map is gone from the service (main.js shows another one). */
-let mapGone = async () => {};
+/** @type {LiveHooks} until main.js wires the page in, nothing is shown */
+let hooks = { status: () => {}, logged: () => {}, mapGone: async () => {} };
 
-/** @param {() => Promise<void>} fn */
-export function onMapGone(fn) { mapGone = fn; }
+/** @param {LiveHooks} h */
+export function wireLive(h) { hooks = h; }
 
 /** What the events asked to re-read, not done yet. */
 const pending = { agvs: /** @type {Set<string>} */ (new Set()), full: false, running: false, t: 0 };
 
 export function closeEvents() {
   if (es) { es.close(); es = null; }
-  setLive('off', 'offline');
+  hooks.status('off', 'offline');
 }
 
 /** Open the stream; `resume` (an event id) asks for what was missed since (the browser
@@ -48,10 +55,10 @@ export function openEvents(resume = null) {
   const url = mapPath('/events') + (q.length ? `?${q.join('&')}` : '');
   const stream = new EventSource(url);
   es = stream;
-  setLive('wait', 'connecting');
+  hooks.status('wait', 'connecting');
   stream.onopen = () => {
     if (es !== stream) return;
-    setLive('on', 'live');
+    hooks.status('on', 'live');
     // Back after a drop without an event id to resume from (the browser sends
     // Last-Event-ID by itself once it has seen one): refetch, changes may have been missed.
     if (esRetry > 0 && resume === null && state.lastEventId === null) { pending.full = true; flushSoon(); }
@@ -61,7 +68,7 @@ export function openEvents(resume = null) {
     if (es !== stream) return;
     if (stream.readyState === EventSource.CLOSED) {
       // The browser gave up (an HTTP error such as 401): check access, then start over.
-      setLive('off', 'offline');
+      hooks.status('off', 'offline');
       stream.close();
       esRetry += 1;
       const delay = Math.min(15000, 1000 * 2 ** Math.min(4, esRetry));
@@ -72,12 +79,12 @@ export function openEvents(resume = null) {
         if (seq !== state.loadSeq || es !== stream) return;
         if (r.ok) openEvents(state.lastEventId);
         else if (r.status === 404) {
-          toast(`Map ${state.mapId} is no longer there.`, true);
-          await mapGone();
-        } else setLive('off', `offline (${r.status || 'no answer'})`);
+          report(`Map ${state.mapId} is no longer there.`, true);
+          await hooks.mapGone();
+        } else hooks.status('off', `offline (${r.status || 'no answer'})`);
       }, delay);
     } else {
-      setLive('wait', 'reconnecting');
+      hooks.status('wait', 'reconnecting');
       esRetry += 1;
     }
   };
@@ -102,7 +109,7 @@ function onEvent(ev) {
   if (/^\d+$/.test(ev.lastEventId || '')) setLastEventId(Number(ev.lastEventId));
   E.log.push({ id: ev.lastEventId, type });
   if (E.log.length > 100) E.log.shift();
-  logEvent(ev.lastEventId, type, data);
+  hooks.logged(ev.lastEventId, type, data);
   const reread = applyEvent(type, data);
   for (const a of reread.agvs) pending.agvs.add(a);
   if (reread.full) pending.full = true;

@@ -13,14 +13,22 @@
  *   DELETE v1/maps/{id}/routes/{agv}, …/agvs/{agv}, …/reservations/{rid}, …/closures/{cid}
  *   GET  v1/maps/{id}/events (Server-Sent Events: live.js)
  * The modules: format, geometry, motion, windows, closures, movable (pure, tested with `node --test`); store
- * (the state and every change to it); api, sync, live (the service); view/* (the DOM).
+ * (the state and every change to it); api, sync, live (the service), key (the API key),
+ * report (what those have to say); actions (the controller: every user action that asks
+ * the service something); view/* (the DOM).
+ * The layers: views call actions.js, never api.js or sync.js; api, sync, live and actions
+ * import no view, they report (report.js, key.js's prompt, live.js's hooks) and this
+ * module, the only one that knows both sides, wires those to the toast, the key dialog,
+ * the header and the event log (tests/web/js/layers.test.mjs keeps it so).
  * The views never call each other's redraws: they change the store and notify it, and
  * this module, which knows them all, draws. */
 
 import { api, enc, mapPath } from './api.js';
 import { problemText } from './format.js';
-import { closeEvents, onMapGone, openEvents } from './live.js';
+import { askKey, forgetKey, getKey, setKeyPrompt } from './key.js';
+import { closeEvents, openEvents, wireLive } from './live.js';
 import { probe } from './probe.js';
+import { onReport } from './report.js';
 import { beginMapLoad, notify, reindex, setClosing, setMap, setMaps, setPick, state, subscribe } from './store.js';
 import { loadState } from './sync.js';
 import { initAgvList, renderAgvList, updateStatuses } from './view/agv-list.js';
@@ -29,13 +37,15 @@ import { hidePop, initClosureForm, showClosing } from './view/closure-form.js';
 import { initClosureList, renderClosureList } from './view/closures.js';
 import { $ } from './view/dom.js';
 import { initGantt, placeCursor, renderGantt } from './view/gantt.js';
-import { renderMapList, renderMeta, showMapId } from './view/header.js';
-import { askKey, forgetKey, getKey, showKeyButton } from './view/key-dialog.js';
+import { logEvent } from './view/event-log.js';
+import { renderMapList, renderMeta, setLive, showMapId } from './view/header.js';
+import { promptKey, showKeyButton } from './view/key-dialog.js';
 import { drawClosures, drawHolds, drawRoutes, drawSelection, markHoldsNow } from './view/layers.js';
 import { applyView, drawStatic, fitView, initMap, showEmpty, showPicking } from './view/map.js';
 import { initNodePanel, renderNodePanel } from './view/node-panel.js';
 import { initRouteForm, showHeadingFor, showPick } from './view/route-form.js';
 import { initTimebar, play, showTime, updateSlider } from './view/timebar.js';
+import { toast } from './view/toast.js';
 
 // ---- maps ----------------------------------------------------------------------------------
 /** @returns {Promise<boolean>} whether the list could be read */
@@ -142,6 +152,18 @@ subscribe((reason) => {
 });
 
 // ---- start ---------------------------------------------------------------------------------
+// What the layers below the views report, shown: outcomes and refusals as toasts, the key
+// asked for with the dialog, the stream's state in the header and its events in the log.
+onReport(toast);
+setKeyPrompt(promptKey);
+wireLive({
+  status: setLive,
+  logged: logEvent,
+  mapGone: async () => { // show another one
+    await loadMapList();
+    loadMap(wantedMap() === state.mapId ? (state.maps[0] && state.maps[0].id) || null : wantedMap());
+  },
+});
 initMap();
 initGantt();
 initTimebar();
@@ -150,10 +172,6 @@ initNodePanel();
 initRouteForm();
 initClosureForm();
 initClosureList();
-onMapGone(async () => { // show another one
-  await loadMapList();
-  loadMap(wantedMap() === state.mapId ? (state.maps[0] && state.maps[0].id) || null : wantedMap());
-});
 
 $('#map-select').addEventListener('change', (e) => loadMap(/** @type {HTMLSelectElement} */ (e.target).value));
 $('#map-select').addEventListener('focus', () => { loadMapList(); });

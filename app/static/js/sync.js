@@ -1,10 +1,11 @@
 // @ts-check
 /* sync — read the shown map's routes, windows, closures and AGVs from the service into the
- * store: all of them (a snapshot), or those of some AGVs after a change. The callers notify. */
+ * store: all of them (a snapshot), or those of some AGVs after a change. The callers notify;
+ * a snapshot that cannot be read is reported (report.js), not shown: no view here. */
 
 import { api, enc, mapPath } from './api.js';
+import { reportRefusal } from './report.js';
 import { replaceWindowsOf, setRoute, setSnapshot, state } from './store.js';
-import { toastProblem } from './view/toast.js';
 
 /** Replace routes, windows, closures and what the page keeps of the AGVs (their `movable`)
  *  with the service's. False when they could not be read, or another map was chosen
@@ -16,7 +17,7 @@ export async function loadState(seq = state.loadSeq) {
   if (seq !== state.loadSeq) return false;
   const failed = [routes, res, cls, agvs].find((r) => !r.ok);
   if (failed) {
-    toastProblem('Could not load the map state', failed);
+    reportRefusal('Could not load the map state', failed);
     return false;
   }
   setSnapshot((routes.data && routes.data.items) || [], (res.data && res.data.items) || [],

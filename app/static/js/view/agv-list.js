@@ -5,19 +5,16 @@
  * until, Breakdown, Repaired), Release, Remove, and on maps whose idle AGVs make way the
  * Movable switch. Rows are keyed: a redraw replaces only the rows whose content changed. */
 
-import { api, enc, mapPath } from '../api.js';
+import {
+  releaseRoute, removeAgv, reportDelay, reportProgress, toggleMovable,
+} from '../actions.js';
 import { agvColour, esc, fmtStart, fmtT, reasonText, waitText } from '../format.js';
 import { statusText } from '../motion.js';
-import { makesWay, movableRequest } from '../movable.js';
-import {
-  dropAgv, notify, selectAgv, setAgv, setRoute, state, toggleDelay, toggleProgress,
-  toggleSelectedAgv,
-} from '../store.js';
-import { refreshAgvs, refreshRoutes } from '../sync.js';
+import { makesWay } from '../movable.js';
+import { notify, state, toggleDelay, toggleProgress, toggleSelectedAgv } from '../store.js';
 import { motionContext } from './agvs.js';
 import { $ } from './dom.js';
 import { chooseAgv } from './route-form.js';
-import { toast, toastProblem } from './toast.js';
 
 /** @typedef {import('../types.js').Route} Route */
 /** @typedef {{ html: string, el: HTMLElement, status: string | null }} Row */
@@ -135,30 +132,16 @@ export function updateStatuses() {
 }
 
 /**
- * A button of a row.
+ * A button of a row: opening and closing its controls here, what the service must hear
+ * in actions.js (which reports the outcome).
  * @param {string} act its data-act
  * @param {string} id the AGV
  * @param {HTMLElement} row
  */
 async function onAction(act, id, row) {
   switch (act) {
-    case 'release': {
-      const r = await api('DELETE', mapPath(`/routes/${enc(id)}`));
-      if (!r.ok) { toastProblem(`Release ${id}`, r); break; }
-      dropAgv(id);
-      if (state.selAgv === id) selectAgv(null);
-      toast(`Released the route of ${id}`);
-      notify('action');
-      break;
-    }
-    case 'remove': {
-      const r = await api('DELETE', mapPath(`/agvs/${enc(id)}`));
-      if (!r.ok) { toastProblem(`Remove ${id}`, r); break; }
-      dropAgv(id);
-      toast(`Removed ${id}`);
-      notify('action');
-      break;
-    }
+    case 'release': await releaseRoute(id); break;
+    case 'remove': await removeAgv(id); break;
     case 'progress': {
       toggleProgress(id);
       renderAgvList();
@@ -171,35 +154,14 @@ async function onAction(act, id, row) {
       }
       break;
     }
-    case 'progress-node':
-    case 'progress-time': {
-      const rt = state.routes.get(id);
-      if (!rt) break;
-      /** @type {{ node?: unknown, step?: number, time?: number }} */
-      let body;
-      const confirmed = state.map && state.map.execution === 'confirmed';
-      if (act === 'progress-node') {
-        const i = Number(/** @type {HTMLSelectElement} */ (row.querySelector('[data-role="progress-node"]')).value);
-        // Confirmed maps need the time of the report: the slider's.
-        body = confirmed ? { node: rt.steps[i].node, step: i, time: state.time } : { node: rt.steps[i].node, step: i };
-      } else body = { time: state.time };
-      const r = await api('POST', mapPath(`/agvs/${enc(id)}/progress`), body);
-      if (!r.ok) { toastProblem(`Progress of ${id}`, r); break; }
-      const n = r.data && typeof r.data.released === 'number' ? r.data.released : null;
-      toast(`${id} reached ${body.node !== undefined ? `node ${body.node}` : fmtT(body.time)}${n !== null ? `: ${n} window${n === 1 ? '' : 's'} released` : ''}`);
-      toggleProgress(null);
-      await refreshAgvs([id]);
-      notify('action');
+    case 'progress-node': // the step chosen in the row's select
+      await reportProgress(id, Number(/** @type {HTMLSelectElement} */ (row.querySelector('[data-role="progress-node"]')).value));
       break;
-    }
+    case 'progress-time': // where its route has it at the slider's time
+      await reportProgress(id, null);
+      break;
     case 'movable': {
-      const want = !state.movable.has(id);
-      const req = movableRequest(id, want);
-      const r = await api(req.method, mapPath(req.path), req.body);
-      if (!r.ok) { toastProblem(`Movable ${id}`, r); break; }
-      setAgv(r.data);
-      toast(r.data.movable ? `${id} is movable: the service may move it out of the way` : `${id} is not movable: it keeps its node`);
-      notify('action');
+      if (!(await toggleMovable(id))) break;
       // The row was drawn anew: keep the keyboard where it was.
       const again = /** @type {HTMLElement | null} */ ($('#routes').querySelector(`.agv-row[data-agv="${CSS.escape(id)}"] [data-act="movable"]`));
       if (again) again.focus();
@@ -209,24 +171,13 @@ async function onAction(act, id, row) {
       toggleDelay(id);
       renderAgvList();
       break;
+    // Delay: it cannot leave before the time typed; a breakdown has no end (null);
+    // repaired: it can leave from the slider's time on.
     case 'delay-until':
-    case 'breakdown':
-    case 'repaired': {
-      // Delay: it cannot leave before `until`; a breakdown has no end (null); repaired: now.
-      let until = null;
-      if (act === 'delay-until') until = Number(/** @type {HTMLInputElement} */ (row.querySelector('[data-role="delay-until"]')).value);
-      else if (act === 'repaired') until = state.time;
-      const r = await api('POST', mapPath(`/agvs/${enc(id)}/delay`), { until });
-      if (!r.ok) { toastProblem(`Delay of ${id}`, r); break; }
-      if (r.data && r.data.route) setRoute(r.data.route);
-      const others = ((r.data && r.data.retimed) || []).filter((/** @type {string} */ a) => a !== id);
-      toast(until === null ? `${id} broke down at node ${r.data.node}` : `${id} cannot leave node ${r.data.node} before ${fmtT(until)}${others.length ? `: re-timed ${others.join(', ')}` : ''}`);
-      toggleDelay(null);
-      await refreshRoutes(others); // its own route came with the answer
-      await refreshAgvs([id, ...others]);
-      notify('action');
+      await reportDelay(id, Number(/** @type {HTMLInputElement} */ (row.querySelector('[data-role="delay-until"]')).value));
       break;
-    }
+    case 'breakdown': await reportDelay(id, null); break;
+    case 'repaired': await reportDelay(id, state.time); break;
     default: break;
   }
 }

@@ -1,16 +1,15 @@
 // @ts-check
 /* view/closure-form — closing and reopening from the map: the "Close…" mode (its button and
  * hint), the small form a node or lane opens in that mode (reason, from, to, replan) which
- * POSTs the closure, and the offer to reopen a closed node or lane (DELETE), in any mode.
- * Refusals (409, 422) go to the toast; the form stays open to try again. */
+ * closes it (actions.js addClosure), and the offer to reopen a closed node or lane, in any
+ * mode. Refusals (409, 422) are reported (the toast); the form stays open to try again. */
 
-import { api, enc, mapPath } from '../api.js';
+import { addClosure, reopenClosure } from '../actions.js';
 import { closureBody, closureWhat } from '../closures.js';
 import { esc, fmtSpan, waitText } from '../format.js';
-import { dropClosure, notify, setClosing, setClosure, setPick, state } from '../store.js';
-import { refreshAgvs, refreshRoutes } from '../sync.js';
+import { notify, setClosing, setPick, state } from '../store.js';
 import { $ } from './dom.js';
-import { toast, toastProblem } from './toast.js';
+import { toast } from './toast.js';
 
 /** @typedef {import('../types.js').NodeId} NodeId */
 /** @typedef {import('../types.js').Closure} Closure */
@@ -97,18 +96,6 @@ export function hidePop() {
   returnFocus = null;
 }
 
-/** Reopen a closure (DELETE): gone from the map with its windows. One already gone (404)
- *  is gone here too.  @param {string} id @returns {Promise<boolean>} */
-export async function reopen(id) {
-  const c = state.closures.get(id);
-  const r = await api('DELETE', mapPath(`/closures/${enc(id)}`));
-  if (!r.ok && r.status !== 404) { toastProblem(`Reopen ${id}`, r); return false; }
-  dropClosure(id);
-  toast(`Reopened ${c ? closureWhat(c) : id} (${id})`);
-  notify('action');
-  return true;
-}
-
 /** @param {HTMLFormElement} f */
 async function onSubmit(f) {
   if (!current) return;
@@ -118,20 +105,9 @@ async function onSubmit(f) {
   if ('error' in built) { toast(`Not sent: ${built.error}.`, true); return; }
   const btn = /** @type {HTMLButtonElement} */ (f.querySelector('[data-act="close"]'));
   btn.disabled = true;
-  const r = await api('POST', mapPath('/closures'), built.body);
+  const ok = await addClosure(built.body);
   btn.disabled = false;
-  if (!r.ok) { toastProblem(`Close ${label(t)}`, r); return; }
-  /** @type {Closure} */ const c = r.data;
-  hidePop();
-  if (c && c.id !== undefined) {
-    setClosure(c);
-    const affected = c.affected || [];
-    // Its windows are held under its id; the routes it met may have changed.
-    await Promise.all([refreshAgvs([String(c.id), ...affected]), refreshRoutes(affected)]);
-  }
-  const waits = c && (c.waiting_for || []).length ? `, pending: waits for ${(c.waiting_for || []).map(waitText).join(', ')} to leave` : '';
-  toast(`Closed ${label(t)}${c && c.id !== undefined ? ` (${c.id}${waits})` : ''}`);
-  notify('action');
+  if (ok) hidePop();
 }
 
 /** Show the mode: the button pressed, the hint, the cursor. */
@@ -158,7 +134,7 @@ export function initClosureForm() {
     const b = /** @type {HTMLButtonElement | null} */ (el.closest('[data-reopen]'));
     if (!b) return;
     b.disabled = true;
-    if (await reopen(/** @type {string} */ (b.dataset.reopen))) {
+    if (await reopenClosure(/** @type {string} */ (b.dataset.reopen))) {
       const t = current;
       if (t && closuresOf(t).length) offer(t, openedAt, false); else hidePop();
     } else b.disabled = false;

@@ -4,11 +4,12 @@
  * Reopen button each; and a field to close a node or lane by typing it (the keyboard's way
  * to what a click in "Close…" mode does). */
 
+import { reopenClosure } from '../actions.js';
 import { byNatural, esc, fmtSpan, waitText } from '../format.js';
 import { closureWhat, parseTarget } from '../closures.js';
 import { parseNode } from '../geometry.js';
 import { state } from '../store.js';
-import { offer, reopen } from './closure-form.js';
+import { offer } from './closure-form.js';
 import { $, input } from './dom.js';
 import { toast } from './toast.js';
 
@@ -36,7 +37,7 @@ export function initClosureList() {
     const b = /** @type {HTMLButtonElement | null} */ (/** @type {HTMLElement} */ (e.target).closest('[data-reopen]'));
     if (!b) return;
     b.disabled = true;
-    if (!(await reopen(/** @type {string} */ (b.dataset.reopen)))) b.disabled = false;
+    if (!(await reopenClosure(/** @type {string} */ (b.dataset.reopen)))) b.disabled = false;
   });
   $('#closure-add').addEventListener('submit', (e) => {
     e.preventDefault();

@@ -1,15 +1,9 @@
 // @ts-check
-/* view/key-dialog — the API key: kept for this tab (sessionStorage), asked for with the
- * page's <dialog> when the service refuses a request, forgotten with the "API key" button. */
+/* view/key-dialog — asking for the API key with the page's <dialog> (main.js makes it the
+ * prompt of key.js, which keeps the key: api.js asks when the service refuses a request),
+ * and the "API key" button, shown while a key is kept. */
 
 import { $ } from './dom.js';
-
-const KEY_STORE = 'agv-planner.api-key';
-
-/** The key in use, '' when none.  @returns {string} */
-export const getKey = () => sessionStorage.getItem(KEY_STORE) || '';
-
-export function forgetKey() { sessionStorage.removeItem(KEY_STORE); }
 
 /** Show the "API key" button when a key is kept.  @param {boolean} shown */
 export function showKeyButton(shown) { $('#key-button').hidden = !shown; }
@@ -17,9 +11,9 @@ export function showKeyButton(shown) { $('#key-button').hidden = !shown; }
 /** @type {Promise<string | null> | null} the open prompt: concurrent requests share it */
 let keyPrompt = null;
 
-/** Ask for a key, saying why. Resolves to the key (kept), or null when cancelled.
+/** Ask for a key, saying why. Resolves to the key typed, or null when cancelled.
  *  @param {string} reason @returns {Promise<string | null>} */
-export function askKey(reason) {
+export function promptKey(reason) {
   if (keyPrompt) return keyPrompt;
   const dlg = /** @type {HTMLDialogElement} */ ($('#key-dialog'));
   const form = $('#key-form');
@@ -35,7 +29,7 @@ export function askKey(reason) {
       cancel.removeEventListener('click', onCancel);
       if (dlg.open) dlg.close();
       keyPrompt = null;
-      if (key) { sessionStorage.setItem(KEY_STORE, key); showKeyButton(true); }
+      if (key) showKeyButton(true);
       resolve(key || null);
     };
     /** @param {Event} e */

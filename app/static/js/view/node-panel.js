@@ -1,16 +1,14 @@
 // @ts-check
 /* view/node-panel — the selected node: its coordinates and windows (the ones held at the
  * slider's time highlighted), a button to remove a hold or reopen a closure, a form to add
- * a hold. */
+ * a hold (the requests: actions.js). */
 
-import { api, enc, mapPath } from '../api.js';
+import { addHold, removeHold, reopenClosure } from '../actions.js';
 import { agvColour, esc, fmtStart, fmtT, r3, reasonText } from '../format.js';
-import { parseNode } from '../geometry.js';
 import { isNow } from '../motion.js';
-import { dropWindow, notify, setWindow, state } from '../store.js';
-import { reopen } from './closure-form.js';
+import { state } from '../store.js';
 import { $ } from './dom.js';
-import { toast, toastProblem } from './toast.js';
+import { toast } from './toast.js';
 
 export function renderNodePanel() {
   const box = $('#node-info');
@@ -38,15 +36,12 @@ export function initNodePanel() {
   const box = $('#node-info');
   box.addEventListener('click', async (e) => {
     const rb = /** @type {HTMLButtonElement | null} */ (/** @type {HTMLElement} */ (e.target).closest('[data-reopen]'));
-    if (rb) { rb.disabled = true; if (!(await reopen(/** @type {string} */ (rb.dataset.reopen)))) rb.disabled = false; return; }
+    if (rb) { rb.disabled = true; if (!(await reopenClosure(/** @type {string} */ (rb.dataset.reopen)))) rb.disabled = false; return; }
     const b = /** @type {HTMLButtonElement | null} */ (/** @type {HTMLElement} */ (e.target).closest('[data-del-hold]'));
     if (!b) return;
     const id = /** @type {string} */ (b.dataset.delHold);
     b.disabled = true;
-    const r = await api('DELETE', mapPath(`/reservations/${enc(id)}`));
-    if (!r.ok) { toastProblem('Remove hold', r); b.disabled = false; return; }
-    dropWindow(id);
-    notify('action');
+    if (!(await removeHold(id))) b.disabled = false;
   });
   box.addEventListener('submit', async (e) => {
     const form = /** @type {HTMLFormElement | null} */ (/** @type {HTMLElement} */ (e.target).closest('[data-hold-form]'));
@@ -60,11 +55,6 @@ export function initNodePanel() {
       toast('A hold needs a holder, a start time and an end time (or none).', true);
       return;
     }
-    const nodeKey = state.selNode;
-    const r = await api('POST', mapPath('/reservations'), { agv_id: holder, node: parseNode(state.geo, nodeKey), start, end });
-    if (!r.ok) { toastProblem('Hold', r); return; }
-    if (r.data && r.data.id) setWindow(r.data);
-    toast(`${holder} holds node ${nodeKey} from ${fmtT(start)} to ${fmtT(end)}`);
-    notify('action');
+    if (state.selNode !== null) await addHold(state.selNode, holder, start, end);
   });
 }

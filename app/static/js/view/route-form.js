@@ -5,15 +5,11 @@
  * a preview; a committed route joins the map, with the make-way routes of the AGVs it moved
  * out of its way (maps with `idle_agvs: make_way`). */
 
-import { api, mapPath } from '../api.js';
+import { planRoute } from '../actions.js';
 import { esc, fmtDuration, fmtT, madeWayText, problemText, r3 } from '../format.js';
 import { parseNode } from '../geometry.js';
-import {
-  notify, rememberAskedHeading, selectAgv, setCommitted, setPick, setPreview, setTime, state,
-} from '../store.js';
-import { refreshAgvs } from '../sync.js';
+import { notify, setPick, state } from '../store.js';
 import { $, input } from './dom.js';
-import { toast } from './toast.js';
 
 /** Show which field a click on the map fills (state.pick), if any. */
 export function showPick() {
@@ -101,7 +97,9 @@ async function onSubmit(e) {
   const btn = /** @type {HTMLButtonElement} */ ($('#f-submit'));
   btn.disabled = true;
   btn.textContent = 'Planning…';
-  const r = await api('POST', mapPath('/routes'), body);
+  // The request, and what the page does with the answer (preview, or the map and the
+  // slider): actions.js. This form shows the answer in words.
+  const r = await planRoute(body);
   btn.disabled = false;
   btn.textContent = 'Plan route';
   if (!r.ok) {
@@ -112,7 +110,6 @@ async function onSubmit(e) {
   /** @type {import('../types.js').RouteCommitted} */
   const rt = r.data;
   const made = rt.made_way || [];
-  const moved = madeWayText(made, { dry: body.dry_run });
   /** @param {import('../types.js').Route} m */
   const where = (m) => { const ms = m.steps || []; return `${m.agv_id} ${ms.length ? `${ms[0].node} → ${ms[ms.length - 1].node}` : ''}`; };
   const movedWhere = madeWayText(made, { dry: body.dry_run, each: where });
@@ -125,17 +122,6 @@ async function onSubmit(e) {
     + `<p class="muted">${esc(stats.algorithm || body.algorithm)} / ${esc(stats.heuristic || body.heuristic)}${stats.expanded !== undefined ? ` · ${esc(stats.expanded)} expanded, ${esc(stats.generated)} generated` : ''}${stats.planning_ms !== undefined ? ` · ${esc(Number(stats.planning_ms).toFixed(2))} ms` : ''}</p>`
     + (movedWhere ? `<p class="made-way">${esc(movedWhere[0].toUpperCase() + movedWhere.slice(1))}</p>` : '')
     + `<p class="steps" title="node@arrival time, • = stops there">${esc(stepsTxt)}</p>`, true);
-  if (body.dry_run) { setPreview(rt); notify('preview'); if (moved) toast(`Dry run for ${rt.agv_id} — ${moved}`); return; }
-  setPreview(null);
-  if (body.start_heading !== undefined) rememberAskedHeading(rt.agv_id, rt.start_time, body.start_heading);
-  const changed = setCommitted(rt);
-  selectAgv(null);
-  const first = state.routes.size === 1 + made.length;
-  await refreshAgvs(changed);
-  notify('action');
-  if (moved) toast(`Route committed for ${rt.agv_id} — ${moved}`);
-  // Show it moving: jump to its start unless the slider is within its span already.
-  if (first || state.time < rt.start_time || state.time > rt.arrival_time) { setTime(rt.start_time); notify('time'); }
 }
 
 export function initRouteForm() {

@@ -1,10 +1,8 @@
 // @ts-check
-/* view/toast — a short message at the bottom of the page: a few seconds, longer for errors. */
+/* view/toast — a short message at the bottom of the page: a few seconds, longer for errors.
+ * What the controller and the sync report (report.js) comes here: main.js wires it. */
 
-import { problemText } from '../format.js';
 import { $ } from './dom.js';
-
-/** @typedef {import('../types.js').ApiResult} ApiResult */
 
 /** @type {ReturnType<typeof setTimeout> | undefined} */
 let toastTimer;
@@ -17,10 +15,4 @@ export function toast(msg, err = false) {
   el.hidden = false;
   clearTimeout(toastTimer);
   toastTimer = setTimeout(() => { el.hidden = true; }, err ? 6000 : 3000);
-}
-
-/** A refused request, in words.  @param {string} what @param {ApiResult} r */
-export function toastProblem(what, r) {
-  const p = problemText(r);
-  toast(`${what}: ${p.title}${p.detail ? ` — ${p.detail}` : ''}`, true);
 }
