@@ -214,8 +214,9 @@ def _hold(map_id: str, agv_id: str, node: NodeId, start: float | None,
     return _Call("POST", f"/v1/maps/{_seg(map_id)}/reservations", body=body, ok=(201,))
 
 
-def _progress(map_id: str, agv_id: str, node: NodeId | None, time: float | None) -> _Call:
-    body = _drop_none({"node": node, "time": time})
+def _progress(map_id: str, agv_id: str, node: NodeId | None, time: float | None,
+              step: int | None = None) -> _Call:
+    body = _drop_none({"node": node, "time": time, "step": step})
     return _Call("POST", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}/progress", body=body)
 
 
@@ -247,9 +248,15 @@ def _idle(map_id: str, agv_id: str, node: NodeId, heading: Heading | None,
     return _Call("PUT", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}", body=body)
 
 
-def _update_agv(map_id: str, agv_id: str, movable: bool | None) -> _Call:
-    return _Call("PATCH", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
-                 body=_drop_none({"movable": movable}))
+def _update_agv(map_id: str, agv_id: str, movable: bool | None,
+                **given: Any) -> _Call:
+    """PATCH: `movable` when not None; `vda5050`, `connection`, `last_error` when given
+    (their None is sent: it unbinds, or clears)."""
+    body = _drop_none({"movable": movable})
+    for name, value in given.items():
+        if not isinstance(value, _Unset):
+            body[name] = value
+    return _Call("PATCH", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}", body=body)
 
 
 def _events(map_id: str, last_event_id: int | None) -> tuple[str, dict[str, str]]:
@@ -424,18 +431,23 @@ class AgvClient:
         return self._get(_idle(map_id, agv_id, node, heading, since, vehicle, movable),
                          AgvPublic)
 
-    def update_agv(self, map_id: str, agv_id: str, movable: bool | None = None
-                   ) -> AgvPublic:
-        """PATCH: the AGV's attributes (None: unchanged)."""
-        return self._get(_update_agv(map_id, agv_id, movable), AgvPublic)
+    def update_agv(self, map_id: str, agv_id: str, movable: bool | None = None,
+                   vda5050: Mapping[str, str] | _Unset | None = UNSET,
+                   connection: str | _Unset | None = UNSET,
+                   last_error: str | _Unset | None = UNSET) -> AgvPublic:
+        """PATCH: the AGV's attributes (`movable` None, the others UNSET: unchanged)."""
+        return self._get(_update_agv(map_id, agv_id, movable, vda5050=vda5050,
+                                     connection=connection, last_error=last_error),
+                         AgvPublic)
 
     def remove_agv(self, map_id: str, agv_id: str) -> None:
         self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
                          ok=(204,)))
 
     def report_progress(self, map_id: str, agv_id: str, node: NodeId | None = None,
-                        time: float | None = None) -> ProgressPublic:
-        return self._get(_progress(map_id, agv_id, node, time), ProgressPublic)
+                        time: float | None = None, step: int | None = None
+                        ) -> ProgressPublic:
+        return self._get(_progress(map_id, agv_id, node, time, step), ProgressPublic)
 
     def report_delay(self, map_id: str, agv_id: str, until: float | None,
                      node: NodeId | None = None) -> ProgressPublic:
@@ -596,18 +608,23 @@ class AsyncAgvClient:
         return await self._get(_idle(map_id, agv_id, node, heading, since, vehicle,
                                      movable), AgvPublic)
 
-    async def update_agv(self, map_id: str, agv_id: str, movable: bool | None = None
-                         ) -> AgvPublic:
-        """PATCH: the AGV's attributes (None: unchanged)."""
-        return await self._get(_update_agv(map_id, agv_id, movable), AgvPublic)
+    async def update_agv(self, map_id: str, agv_id: str, movable: bool | None = None,
+                         vda5050: Mapping[str, str] | _Unset | None = UNSET,
+                         connection: str | _Unset | None = UNSET,
+                         last_error: str | _Unset | None = UNSET) -> AgvPublic:
+        """PATCH: the AGV's attributes (`movable` None, the others UNSET: unchanged)."""
+        return await self._get(_update_agv(map_id, agv_id, movable, vda5050=vda5050,
+                                           connection=connection, last_error=last_error),
+                               AgvPublic)
 
     async def remove_agv(self, map_id: str, agv_id: str) -> None:
         await self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}",
                                ok=(204,)))
 
     async def report_progress(self, map_id: str, agv_id: str, node: NodeId | None = None,
-                              time: float | None = None) -> ProgressPublic:
-        return await self._get(_progress(map_id, agv_id, node, time), ProgressPublic)
+                              time: float | None = None, step: int | None = None
+                              ) -> ProgressPublic:
+        return await self._get(_progress(map_id, agv_id, node, time, step), ProgressPublic)
 
     async def report_delay(self, map_id: str, agv_id: str, until: float | None,
                            node: NodeId | None = None) -> ProgressPublic:

@@ -21,6 +21,7 @@ from app.schemas import (
     ReservationPublic,
     RoutePublic,
     StepPublic,
+    Vda5050Binding,
     VehicleCreate,
     VehiclePublic,
     WaitPublic,
@@ -182,6 +183,7 @@ def agv_public(fleet: Fleet, idle: IdleAgv) -> AgvPublic:
         since=idle.since,
         reservation_id=idle.window_id,
         movable=idle.agv_id in fleet.movable,
+        **_link_fields(fleet, idle.agv_id),
     )
 
 
@@ -197,4 +199,15 @@ def routed_agv_public(fleet: Fleet, route: Route) -> AgvPublic:
         since=goal.atime,
         reservation_id=parking,
         movable=route.agv_id in fleet.movable,
+        **_link_fields(fleet, route.agv_id),
     )
+
+
+def _link_fields(fleet: Fleet, agv_id: str) -> dict[str, Any]:
+    """The AGV resource's VDA 5050 fields: its binding, connection and last error."""
+    link = fleet.links.get(agv_id)
+    if link is None:
+        return {}
+    return {"vda5050": Vda5050Binding(manufacturer=link.manufacturer,
+                                      serial_number=link.serial_number),
+            "connection": link.connection, "last_error": link.last_error}

@@ -7,6 +7,7 @@
     agv_planning_expanded_states{algorithm, heuristic} states each search expanded
     agv_windows{map} · agv_agvs{map} · agv_routes{map} what each map holds, at scrape time
     agv_retimings_total{map}                           routes re-timed by reports and delays
+    agv_vda5050_order_rejections_total{map}            orders VDA 5050 vehicles rejected
 
 The request metrics come from an ASGI middleware that reads the matched route's template
 (`/v1/maps/{map_id}/routes`, never the raw path: label values stay few) and, for problem
@@ -48,13 +49,17 @@ class _FleetCollector(Collector):
         routes = GaugeMetricFamily("agv_routes", "Committed routes.", labels=["map"])
         retimed = CounterMetricFamily("agv_retimings", "Routes re-timed by reports, delays "
                                       "and new windows before them.", labels=["map"])
+        rejected = CounterMetricFamily(
+            "agv_vda5050_order_rejections", "Order rejections VDA 5050 vehicles reported "
+            "(through the bridge's `last_error`).", labels=["map"])
         for fleet in self.fleets():
+            rejected.add_metric([fleet.map_id], fleet.order_rejections)
             agv_count, route_count = fleet.counts()
             windows.add_metric([fleet.map_id], fleet.window_count())
             agvs.add_metric([fleet.map_id], agv_count)
             routes.add_metric([fleet.map_id], route_count)
             retimed.add_metric([fleet.map_id], fleet.retimings)
-        yield from (windows, agvs, routes, retimed)
+        yield from (windows, agvs, routes, retimed, rejected)
 
 
 class Metrics:

@@ -41,9 +41,11 @@ class Checkpointed(Protocol):
     closures: dict[str, Closure]
     vehicles: dict[str, VehicleProfile]
     movable: set[str]
+    links: dict[str, Any]
     map_time: float
     next_closure: int
     retimings: int
+    order_rejections: int
 
 
 @dataclass(slots=True)
@@ -57,6 +59,9 @@ class Checkpoint:
     closures: dict[str, Closure]
     vehicles: dict[str, VehicleProfile]
     movable: set[str]
+    #: VDA 5050 bindings (vda_link.VdaLink, replaced, never changed).
+    links: dict[str, Any]
+    order_rejections: int
     hold_pending: dict[str, bool]
     closure_pending: dict[str, bool]
     map_time: float
@@ -74,7 +79,8 @@ class Checkpoint:
             {a: (r, _route_values(r)) for a, r in fleet.routes.items()},
             dict(fleet.idle),  # (an IdleAgv is replaced, never changed)
             {i: c.copy() for i, c in fleet.closures.items()} if fleet.closures else {},
-            dict(fleet.vehicles), set(fleet.movable),
+            dict(fleet.vehicles), set(fleet.movable), dict(fleet.links),
+            fleet.order_rejections,
             dict(fleet.dispatch.hold_pending), dict(fleet.dispatch.closure_pending),
             fleet.map_time, fleet.next_closure, fleet.retimings, fleet.table.track())
 
@@ -95,6 +101,8 @@ class Checkpoint:
         _refill(fleet.vehicles, self.vehicles)
         fleet.movable.clear()
         fleet.movable.update(self.movable)
+        _refill(fleet.links, self.links)
+        fleet.order_rejections = self.order_rejections
         _refill(fleet.dispatch.hold_pending, self.hold_pending)
         _refill(fleet.dispatch.closure_pending, self.closure_pending)
         fleet.dispatch.forget_releases()

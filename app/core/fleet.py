@@ -44,6 +44,7 @@ from app.core.planner import PlannedRoute, plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.route import Route, Step
 from app.core.search_stats import PlanningBudget
+from app.core.vda_link import VdaLink
 
 __all__ = ["OPTIMISTIC_TRIES", "UNSET", "Fleet", "IdleAgv", "OrderUpdate", "Planned",
            "Report"]
@@ -147,6 +148,10 @@ class Fleet(FleetClosures):
         #: may be moved (the AGV field `movable`).
         self.make_way = make_way or MakeWayPolicy()
         self.movable: set[str] = set()
+        #: AGVs bound to a VDA 5050 vehicle (vda_link.py), and the order rejections the
+        #: bridge reported for them (for metrics).
+        self.links: dict[str, VdaLink] = {}
+        self.order_rejections = 0
         #: The map's clock: the latest time a report or heartbeat carried (never goes back).
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
@@ -399,14 +404,54 @@ class Fleet(FleetClosures):
         raise InvalidRequest(f"AGV {agv_id!r} is not on map {self.map_id!r}: give the "
                              "route's 'start'")
 
-    def patch_agv(self, agv_id: str, movable: bool | None = None) -> IdleAgv | Route:
-        """Change an AGV's attributes (not its route or windows): `movable`."""
+    def patch_agv(self, agv_id: str, movable: bool | None = None,
+                  vda5050: tuple[str, str] | _Unset | None = UNSET,
+                  connection: str | _Unset | None = UNSET,
+                  last_error: str | _Unset | None = UNSET) -> IdleAgv | Route:
+        """Change an AGV's attributes (not its route or windows): `movable`; `vda5050`
+        (manufacturer, serial number; None unbinds), and for a bound AGV the bridge's
+        `connection` and `last_error` (UNSET: unchanged)."""
         with self._changing():
             if self._is_new(agv_id):
                 raise NotFound(f"AGV {agv_id!r} is not on map {self.map_id!r}")
+            link = self.links.get(agv_id)
+            if isinstance(vda5050, tuple) and not self.confirmed:
+                # A VDA 5050 vehicle has no clock: only positive confirmation keeps it safe.
+                raise InvalidRequest(
+                    f"map {self.map_id!r} has execution 'timetable': a VDA 5050 vehicle can "
+                    "be bound only on a 'confirmed' map")
+            if isinstance(vda5050, tuple):
+                same = link is not None and (link.manufacturer, link.serial_number) == vda5050
+                link = link if same else VdaLink(*vda5050)
+            elif vda5050 is None:
+                link = None
+            if link is None and not (isinstance(connection, _Unset)
+                                     and isinstance(last_error, _Unset)):
+                raise InvalidRequest(f"AGV {agv_id!r} is not bound to a VDA 5050 vehicle: "
+                                     "'connection' and 'last_error' need 'vda5050'")
+            if link is not None and not isinstance(connection, _Unset):
+                if connection != link.connection:
+                    self.events.append("agv.connection",
+                                       {"agv_id": agv_id, "connection": connection})
+                link = replace(link, connection=connection)
+            if link is not None and not isinstance(last_error, _Unset):
+                if last_error is not None and last_error != link.last_error:
+                    self.order_rejections += 1
+                link = replace(link, last_error=last_error)
+            if link is None:
+                self.links.pop(agv_id, None)
+            else:
+                self.links[agv_id] = link
             if movable is not None:
                 self._set_movable(agv_id, movable)
-            self._record("agv.patch", agv=agv_id, movable=movable)
+            given: dict[str, Any] = {}
+            if not isinstance(vda5050, _Unset):
+                given["vda5050"] = None if vda5050 is None else list(vda5050)
+            if not isinstance(connection, _Unset):
+                given["connection"] = connection
+            if not isinstance(last_error, _Unset):
+                given["last_error"] = last_error
+            self._record("agv.patch", agv=agv_id, movable=movable, **given)
             return self.agv(agv_id)
 
     def _set_movable(self, agv_id: str, movable: bool) -> None:
@@ -603,7 +648,8 @@ class Fleet(FleetClosures):
         route = Route(agv_id, steps, old.start_time, tail.stats, start_heading=old.start_heading,
                       held_from=old.held_from, reported=old.reported,
                       released_until=old.released_until, delay=old.delay,
-                      order_updates=list(old.order_updates), order_id=old.order_id,
+                      order_updates=list(old.order_updates),
+                      order_shapes=list(old.order_shapes), order_id=old.order_id,
                       vehicle=old.vehicle, reason="replan")
         if dry_run:
             return route, None
@@ -627,7 +673,8 @@ class Fleet(FleetClosures):
             new, start_time=old.start_time, start_heading=old.start_heading,
             held_from=old.held_from, reported=old.reported,
             released_until=old.released_until, delay=old.delay,
-            order_updates=list(old.order_updates), order_id=old.order_id))
+            order_updates=list(old.order_updates),
+            order_shapes=list(old.order_shapes), order_id=old.order_id))
 
     def _commit_replan(self, old: Route, route: Route) -> None:
         agv_id = route.agv_id
@@ -1009,6 +1056,7 @@ class Fleet(FleetClosures):
             self.idle.pop(agv_id, None)
             self.vehicles.pop(agv_id, None)
             self.movable.discard(agv_id)
+            self.links.pop(agv_id, None)
             self._release_all(agv_id)
             self.events.append("agv.removed", {"agv_id": agv_id})
             self.dispatch.release_all()
@@ -1109,9 +1157,13 @@ class Fleet(FleetClosures):
         with self._changing():
             route = self._route_of(agv_id)
             sent = route.order_updates
+            shapes = route.order_shapes
+            if len(shapes) < len(sent):  # a route saved before shapes were kept
+                shapes = [*shapes, *[route.order_shape] * (len(sent) - len(shapes))]
             if after is None:
-                if not sent:  # (a new list, never one changed in place: checkpoint.py)
+                if not sent:  # (new lists, never ones changed in place: checkpoint.py)
                     route.order_updates = [route.released_until]
+                    route.order_shapes = [route.order_shape]
                     self._record("order.sent", agv=agv_id, after=None)
                 return OrderUpdate(route.snapshot(), 0, 0, route.released_until)
             if after >= len(sent):
@@ -1120,9 +1172,12 @@ class Fleet(FleetClosures):
             update = after + 1
             if update < len(sent):  # already sent: the same update again
                 released = sent[update]
-            elif route.released_until > sent[after]:
-                released = route.released_until
+            elif route.released_until > sent[after] or route.order_shape != shapes[after]:
+                # The base grew, or the horizon changed (a cut, a re-plan): both need the
+                # vehicle to hear of it.
+                released = max(route.released_until, sent[after])
                 route.order_updates = [*sent, released]
+                route.order_shapes = [*shapes, route.order_shape]
                 self._record("order.sent", agv=agv_id, after=after)
             else:
                 return None

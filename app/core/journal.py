@@ -186,4 +186,7 @@ class FleetState:
     vehicles: dict[str, VehicleProfile]
     #: AGVs that may be moved out of the way (make_way.py).
     movable: set[str] = field(default_factory=set)
+    #: AGVs bound to VDA 5050 vehicles (vda_link.VdaLink), and the rejections counted.
+    links: dict[str, Any] = field(default_factory=dict)
+    order_rejections: int = 0
 

@@ -15,7 +15,7 @@ from typing import Any
 
 from app.core.dispatch import Dispatcher
 from app.core.events import EventLog
-from app.core.fleet import Fleet
+from app.core.fleet import UNSET, Fleet
 from app.core.heuristics import HeuristicCache
 from app.core.journal import (
     NO_JOURNAL,
@@ -69,7 +69,10 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
                        None if vehicle is None else VehicleProfile(**vehicle),
                        a.get("movable"))
     elif op == "agv.patch":
-        fleet.patch_agv(a["agv"], a["movable"])
+        vda = a.get("vda5050", UNSET)
+        fleet.patch_agv(a["agv"], a["movable"],
+                        (vda[0], vda[1]) if isinstance(vda, list) else vda,
+                        a.get("connection", UNSET), a.get("last_error", UNSET))
     elif op == "agv.remove":
         fleet.remove_agv(a["agv"])
     elif op == "hold.add":
@@ -105,7 +108,8 @@ def capture(fleet: Fleet) -> FleetState:
             fleet.map_time, events, next_event, dict(fleet.dispatch.hold_pending),
             {i: c.copy() for i, c in fleet.closures.items()},
             dict(fleet.dispatch.closure_pending), fleet.next_closure,
-            dict(fleet.vehicles), set(fleet.movable))
+            dict(fleet.vehicles), set(fleet.movable), dict(fleet.links),
+            fleet.order_rejections)
 
 
 def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
@@ -137,4 +141,7 @@ def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, ma
     fleet.next_closure = state.next_closure
     fleet.vehicles.update(state.vehicles)
     fleet.movable.update(state.movable)
+    # getattr: snapshots pickled before VDA 5050 bindings existed lack the fields.
+    fleet.links.update(getattr(state, "links", {}))
+    fleet.order_rejections = getattr(state, "order_rejections", 0)
     return fleet

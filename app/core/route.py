@@ -70,6 +70,9 @@ class Route:
     cancelled: bool = False
     #: VDA 5050: released_until of each order update sent (index = orderUpdateId).
     order_updates: list[int] = field(default_factory=list)
+    #: ... and the nodes each update's route had (`order_shape`): a cut or a re-plan that
+    #: changes the horizon is an update too, even when the base did not grow.
+    order_shapes: list[int] = field(default_factory=list)
     #: VDA 5050 orderId, set when the route is committed (one per route).
     order_id: str = ""
     #: The vehicle profile it is timed for, when its AGV has its own (mixed fleets);
@@ -88,7 +91,14 @@ class Route:
         outside the fleet's lock."""
         return replace(self, steps=list(self.steps), window_ids=list(self.window_ids),
                        waiting_for=list(self.waiting_for),
-                       order_updates=list(self.order_updates))
+                       order_updates=list(self.order_updates),
+                       order_shapes=list(self.order_shapes))
+
+    @property
+    def order_shape(self) -> int:
+        """The route's nodes, as one number (a VDA 5050 update's horizon changed when it
+        differs)."""
+        return hash(tuple(st.node for st in self.steps))
 
     @property
     def start_window_begin(self) -> float:

@@ -13,6 +13,7 @@ from app.schemas.agvs import (
     DelayCreate,
     ProgressCreate,
     ProgressPublic,
+    Vda5050Binding,
 )
 from app.schemas.batches import BatchStatsPublic, RouteBatchCreate, RouteBatchPublic
 from app.schemas.closures import ClosureCreate, ClosureList, ClosurePublic
@@ -97,6 +98,7 @@ __all__ = [
     "RoutePublic",
     "StepPublic",
     "ValidationProblem",
+    "Vda5050Binding",
     "VehicleCreate",
     "VehiclePublic",
     "WaitPublic",

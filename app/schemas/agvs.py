@@ -20,6 +20,7 @@ __all__ = [
     "DelayCreate",
     "ProgressCreate",
     "ProgressPublic",
+    "Vda5050Binding",
 ]
 
 
@@ -43,15 +44,39 @@ class AgvCreate(BaseModel):
         "idle (maps with `idle_agvs: make_way`); absent: as it was (a new AGV: false).")
 
 
+class Vda5050Binding(BaseModel):
+    """The VDA 5050 vehicle an AGV is: its topics are
+    `{interface_name}/v2/{manufacturer}/{serial_number}/...`."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    manufacturer: str = Field(min_length=1, max_length=128, pattern=r"^[^/#+]+$")
+    serial_number: str = Field(min_length=1, max_length=128, pattern=r"^[^/#+]+$")
+
+
 class AgvUpdate(BaseModel):
     """Change an AGV's attributes, not its route or windows."""
 
-    model_config = ConfigDict(extra="forbid",
-                              json_schema_extra={"examples": [{"movable": True}]})
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [
+            {"movable": True},
+            {"vda5050": {"manufacturer": "acme", "serial_number": "A1"}},
+            {"connection": "ONLINE", "last_error": None}]})
 
     movable: bool | None = Field(
         None, description="Whether the service may move it out of the way while it stands "
         "idle (maps with `idle_agvs: make_way`). Absent: unchanged.")
+    vda5050: Vda5050Binding | None = Field(
+        None, description="Binds the AGV to a VDA 5050 vehicle, driven by the bridge "
+        "(`agv-planner vda5050`); `confirmed` maps only (`422` elsewhere). Null unbinds; "
+        "absent: unchanged.")
+    connection: Literal["ONLINE", "OFFLINE", "CONNECTIONBROKEN"] | None = Field(
+        None, description="The bound vehicle's last VDA 5050 connection state (written by "
+        "the bridge; event `agv.connection`). Absent: unchanged.")
+    last_error: str | None = Field(
+        None, max_length=2000, description="The last order rejection the bound vehicle "
+        "reported (written by the bridge; null clears it). Absent: unchanged.")
 
 
 class AgvPublic(BaseModel):
@@ -76,6 +101,13 @@ class AgvPublic(BaseModel):
     reservation_id: str | None = Field(description="The window that holds `node` with no end.")
     movable: bool = Field(False, description="The service may move it out of the way while "
                           "it stands idle (maps with `idle_agvs: make_way`).")
+    vda5050: Vda5050Binding | None = Field(
+        None, description="The VDA 5050 vehicle it is bound to (null: none).")
+    connection: Literal["ONLINE", "OFFLINE", "CONNECTIONBROKEN"] | None = Field(
+        None, description="The bound vehicle's last VDA 5050 connection state (null: none "
+        "seen, or not bound).")
+    last_error: str | None = Field(
+        None, description="The last order rejection the bound vehicle reported.")
 
 
 class AgvList(BaseModel):

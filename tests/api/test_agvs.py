@@ -15,7 +15,8 @@ def test_put_idle(client: TestClient) -> None:
     body = r.json()
     assert body | {"reservation_id": None} == {
         "agv_id": "AGV7", "map_id": "paper-8x8", "state": "idle", "node": 12,
-        "heading": "E", "since": 0.0, "reservation_id": None, "movable": False}
+        "heading": "E", "since": 0.0, "reservation_id": None, "movable": False,
+        "vda5050": None, "connection": None, "last_error": None}
     window = client.get(f"{MAP}/reservations/{body['reservation_id']}").json()
     assert window["kind"] == "idle" and window["start"] == 0.0 and window["end"] is None
     assert client.get(f"{MAP}/agvs/AGV7").json() == body
@@ -59,7 +60,8 @@ def test_routed_agv(client: TestClient) -> None:
     body = client.get(f"{MAP}/agvs/R").json()
     assert body | {"reservation_id": None} == {
         "agv_id": "R", "map_id": "paper-8x8", "state": "routed", "node": 8,
-        "heading": "E", "since": 7.5, "reservation_id": None, "movable": False}
+        "heading": "E", "since": 7.5, "reservation_id": None, "movable": False,
+        "vda5050": None, "connection": None, "last_error": None}
     parking = client.get(f"{MAP}/reservations/{body['reservation_id']}").json()
     assert parking["node"] == 8 and parking["end"] is None
 

@@ -8,7 +8,7 @@ from app.api.convert import agv_public, route_public, routed_agv_public, vehicle
 from app.api.deps import AgvIdPath, FleetDep, resolve_node
 from app.api.openapi import problems
 from app.core import Fleet, IdleAgv
-from app.core.fleet import Report
+from app.core.fleet import UNSET, Report
 from app.core.graph import NodeId
 from app.schemas import (
     AgvCreate,
@@ -79,12 +79,22 @@ def set_agv_idle(agv_id: AgvIdPath, body: AgvCreate, fleet: FleetDep) -> AgvPubl
     summary="Change an AGV's attributes",
     description="Changes an AGV's attributes without touching its route or its windows: "
     "`movable` (whether the service may move it out of the way while it stands idle, on "
-    "maps with `idle_agvs: make_way`). Absent fields stay as they are. `404` for an AGV "
+    "maps with `idle_agvs: make_way`); `vda5050` (the VDA 5050 vehicle it is, driven by "
+    "the bridge `agv-planner vda5050`; `confirmed` maps only, `422` elsewhere; null "
+    "unbinds); and, for a bound AGV, `connection` and `last_error`, which the bridge "
+    "writes (event `agv.connection`). Absent fields stay as they are. `404` for an AGV "
     "the map does not know.",
     responses=problems(404, 422),
 )
 def update_agv(agv_id: AgvIdPath, body: AgvUpdate, fleet: FleetDep) -> AgvPublic:
-    agv = fleet.patch_agv(agv_id, body.movable)
+    given = body.model_fields_set
+    vda = body.vda5050
+    agv = fleet.patch_agv(
+        agv_id, body.movable,
+        ((vda.manufacturer, vda.serial_number) if vda is not None else None)
+        if "vda5050" in given else UNSET,
+        body.connection if "connection" in given else UNSET,
+        body.last_error if "last_error" in given else UNSET)
     if isinstance(agv, IdleAgv):
         return agv_public(fleet, agv)
     return routed_agv_public(fleet, agv)

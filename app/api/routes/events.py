@@ -41,6 +41,7 @@ A `text/event-stream` of every change on the map, one event each:
 | `hold.added`, `hold.removed` | the reservation |
 | `agv.idle` | the AGV (as `GET …/agvs/{agv_id}`) |
 | `agv.removed` | `{"agv_id"}` |
+| `agv.connection` | `{"agv_id", "connection"}`: a bound VDA 5050 vehicle's connection state |
 | `closure.added`, `closure.active`, `closure.removed` | the closure (as `GET …/closures/{id}`) |
 | `reset` | `{"last_event_id", "reason"}`: events were missed and are no longer kept; \
 refetch the state |
