@@ -1,10 +1,12 @@
-"""`agv-planner serve` (one uvicorn worker: the state is in memory) and
-`agv-planner export-openapi` (the OpenAPI document, as committed in openapi/openapi.json)."""
+"""`agv-planner serve` (one uvicorn worker: the state is in memory),
+`agv-planner export-openapi` (the OpenAPI document, as committed in openapi/openapi.json)
+and `agv-planner vda5050` (the VDA 5050 master-control bridge, app/vda5050/)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import socket
 import sys
 from pathlib import Path
@@ -94,6 +96,29 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _vda5050(args: argparse.Namespace) -> int:
+    import logging
+    import signal
+
+    from app.vda5050.bridge import Bridge, BridgeConfig, parse_broker
+
+    logging.basicConfig(level=args.log_level.upper(),
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    # httpx logs every request at INFO: the bridge's own lines say what matters.
+    logging.getLogger("httpx").setLevel(logging.WARNING)
+    try:
+        parse_broker(args.broker)
+    except ValueError as exc:
+        print(f"agv-planner vda5050: {exc}", file=sys.stderr)
+        return 2
+    bridge = Bridge(BridgeConfig(args.api, args.broker, args.interface_name, args.api_key))
+    # A clean stop on SIGTERM too (a supervisor's stop): the loop ends, MQTT disconnects.
+    signal.signal(signal.SIGTERM, lambda *_: bridge.stop())
+    signal.signal(signal.SIGINT, lambda *_: bridge.stop())
+    bridge.run()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="agv-planner",
@@ -113,6 +138,17 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--check", action="store_true",
                         help="exit 1 if the file differs from the app's document")
     export.set_defaults(func=_export)
+    vda = sub.add_parser("vda5050", help="run the VDA 5050 master-control bridge (MQTT)")
+    vda.add_argument("--api", required=True,
+                     help="the service's base URL, e.g. http://127.0.0.1:8000 (several, "
+                     "comma-separated: the first is used)")
+    vda.add_argument("--broker", required=True, help="the MQTT broker, mqtt://HOST:PORT")
+    vda.add_argument("--interface-name", default="uagv",
+                     help="VDA 5050 interface name, the topics' first level (default uagv)")
+    vda.add_argument("--api-key", default=os.environ.get("AGV_API_KEY"),
+                     help="the service's API key (default: AGV_API_KEY)")
+    vda.add_argument("--log-level", default="info", help="log level (default info)")
+    vda.set_defaults(func=_vda5050)
     return parser
 
 
