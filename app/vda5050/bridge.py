@@ -115,14 +115,16 @@ class Bridge:
                 return None
             raise
 
-    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int) -> None:
+    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int) -> bool:
         try:
             self.api.report_progress(vehicle.map_id, vehicle.agv_id, node, time, step)
-            log.info("%s reached node %s (step %d) at %s", vehicle.agv_id, node, step,
-                     msg.readable_time(time))
         except ApiError as exc:  # e.g. a step reported before a restart: nothing to redo
             log.warning("progress of %s at node %s (step %d) refused: %s", vehicle.agv_id,
                         node, step, exc)
+            return False
+        log.info("%s reached node %s (step %d) at %s", vehicle.agv_id, node, step,
+                 msg.readable_time(time))
+        return True
 
     def report_delay(self, vehicle: Vehicle, until: float | None) -> None:
         try:

@@ -154,6 +154,12 @@ def progress(state: dict[str, Any], order_id: str | None, reported_sequence: int
         return None
     if sequence <= reported_sequence or sequence % 2:
         return None
+    # A vehicle that has just taken a new order may still show the last node of the one
+    # before (vda-5050-lib does, in the state that accepts it): the nodes it has yet to
+    # reach all come after the last one it reached, else that node is not of this order.
+    ahead = [n.get("sequenceId") for n in state.get("nodeStates") or [] if isinstance(n, dict)]
+    if any(isinstance(k, int) and k <= sequence for k in ahead):
+        return None
     return Progress(str(node), sequence // 2, sequence)
 
 

@@ -55,7 +55,8 @@ class Port(Protocol):
 
     def get_route(self, vehicle: Vehicle) -> dict[str, Any] | None: ...
 
-    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int) -> None: ...
+    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int) -> bool:
+        """True when the service took it."""
 
     def report_delay(self, vehicle: Vehicle, until: float | None) -> None: ...
 
@@ -77,6 +78,8 @@ class Vehicle:
     #: The last lastNodeSequenceId reported for order_id, and that report's time.
     reported_sequence: int = -1
     last_report: float = float("-inf")
+    #: A sequence id the service refused or that is not ours: not reported again.
+    refused_sequence: int | None = None
     #: Why it stands (a breakdown reported to the service), None when it drives.
     broken: str | None = None
     state: dict[str, Any] | None = None
@@ -125,6 +128,7 @@ class Vehicle:
         self.order_id = first["orderId"]
         self.sent = []
         self.broken = None
+        self.refused_sequence = None
         reported = int(route["reported"]) if route else 0
         self.reported_sequence = 2 * reported
         self.last_report = float(route["steps"][reported]["atime"]) if route else \
@@ -213,12 +217,25 @@ class Vehicle:
 
     def _progress(self, port: Port, state: dict[str, Any], received: float) -> None:
         found = msg.progress(state, self.order_id, self.reported_sequence)
-        if found is None:
+        if found is None or found.sequence_id == self.refused_sequence:
+            return
+        if not self._sent_node(found.sequence_id, found.node):
+            log.warning("%s/%s shows node %s at sequence id %d, which order %s does not "
+                        "have there: ignored", self.manufacturer, self.serial, found.node,
+                        found.sequence_id, self.order_id)
+            self.refused_sequence = found.sequence_id
             return
         at = msg.report_time(state, received, self.last_report)
-        port.report_progress(self, found.node, at, found.step)
-        self.reported_sequence = found.sequence_id
-        self.last_report = at
+        if port.report_progress(self, found.node, at, found.step):
+            self.reported_sequence = found.sequence_id
+            self.last_report = at
+        else:  # refused (e.g. reported before a restart): not again for the same state
+            self.refused_sequence = found.sequence_id
+
+    def _sent_node(self, sequence: int, node: str) -> bool:
+        """Whether a released node of what we sent has that sequence id and node id."""
+        return any(n["sequenceId"] == sequence and n["nodeId"] == node and n["released"]
+                   for message in self.sent for n in message["nodes"])
 
     def _breakdown(self, port: Port, state: dict[str, Any], received: float) -> None:
         why = msg.breakdown(state)

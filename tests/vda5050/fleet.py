@@ -82,10 +82,14 @@ class Floor:
         self.bridge.start()
 
     def stop(self) -> None:
-        for part in ("bridge", "agvs", "observer", "service", "broker"):
+        for part in ("bridge", "agvs", "observer", "broker"):
             thing = getattr(self, part, None)
             if thing is not None:
-                thing.close() if part == "observer" else thing.stop()
+                thing.close()
+        if hasattr(self, "api"):
+            self.api.close()
+        if hasattr(self, "service"):
+            self.service.stop()
 
     def logs(self) -> str:
         return "\n".join(f"--- {name} ---\n{getattr(self, name).output()[-6000:]}"

@@ -73,6 +73,7 @@ class _Process:
         return Path(self.log.name).read_text(encoding="utf-8", errors="replace")
 
     def stop(self, kill: bool = False) -> None:
+        """End the process (SIGTERM: cleanly; `kill`: at once, as a crash would)."""
         if self.proc is None or self.proc.poll() is not None:
             return
         self.proc.send_signal(signal.SIGKILL if kill else signal.SIGTERM)
@@ -81,6 +82,11 @@ class _Process:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
+
+    def close(self) -> None:
+        self.stop()
+        self.log.close()
+        Path(self.log.name).unlink(missing_ok=True)
 
 
 class Broker(_Process):
