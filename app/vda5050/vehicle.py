@@ -198,6 +198,12 @@ class Vehicle:
     # -- states: vehicle -> service -----------------------------------------------------
     def on_state(self, port: Port, state: dict[str, Any], received: float) -> None:
         self.state = state
+        if self.connection is not None and self.connection != "ONLINE":
+            # It publishes, so it is connected: vda-5050-lib 1.4 does not publish ONLINE
+            # again when it reconnects to a broker that restarted (whose shutdown sent
+            # its last will, CONNECTIONBROKEN).
+            self.connection = "ONLINE"
+            port.patch(self, {"connection": "ONLINE"})
         self._rejections(port, state)
         if self.cancelling and not msg.has_order(state):
             self.cancelling = False

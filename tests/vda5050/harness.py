@@ -90,7 +90,9 @@ class _Process:
 
 
 class Broker(_Process):
-    """mosquitto on a free loopback port (2.x: a `-p` listener binds to localhost only)."""
+    """mosquitto on a free loopback port (2.x: a `-p` listener binds to localhost only).
+    `stop()` then `start()` is a broker that went away and came back on the same port
+    (retained messages lost with it, as with a broker without persistence)."""
 
     def __init__(self) -> None:
         path = mosquitto_path()

@@ -1,0 +1,174 @@
+"""Faults on real parts (mosquitto, vda-5050-lib vehicles, `agv-planner serve`, the
+bridge): a vehicle paused by an operator, a cancelled route, the bridge killed and started
+again, the broker gone for 3 s. None of them may release a step early: after each, the
+service's routes are conflict-free by the independent checker and the vehicles' reported
+positions kept their distance."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import threading
+import time
+from collections.abc import Iterator
+
+import pytest
+
+from tests.support.checker import find_conflicts
+from tests.vda5050.fleet import MAKER, Floor, grid_spec
+from tests.vda5050.harness import BridgeProcess, mosquitto_path, npm_ready
+from tests.vda5050.test_fleet_e2e import (
+    COLS,
+    EAST,
+    POSITION_TOLERANCE,
+    ROWS,
+    WALL,
+    WEST,
+    _shuttle,
+)
+
+pytestmark = pytest.mark.slow
+
+#: A 3×6 grid whose middle row is a one-lane corridor (rows 0 and 2 walled in columns
+#: 1-4): whoever enters it first leads, the other follows.
+CORRIDOR_COLS = 6
+
+
+def cnode(row: int, col: int) -> int:
+    return row * CORRIDOR_COLS + col + 1
+
+
+CORRIDOR_WALL = [cnode(r, c) for r in (0, 2) for c in range(1, CORRIDOR_COLS - 1)]
+
+
+@contextlib.contextmanager
+def _floor(spec: dict[str, object], starts: dict[str, int], spread: float = 0.3
+           ) -> Iterator[Floor]:
+    missing = "mosquitto is not installed (apt-get install mosquitto; .ci/run does)" \
+        if mosquitto_path() is None else npm_ready()
+    if missing:
+        pytest.skip(missing)
+    floor = Floor(spec, starts, spread)
+    try:
+        floor.start()
+        yield floor
+    finally:
+        floor.stop()
+
+
+@pytest.fixture
+def corridor() -> Iterator[Floor]:
+    # Vehicles at both west corners; no spread of speeds, so that the leader stays ahead.
+    spec = grid_spec("corridor", 3, CORRIDOR_COLS, CORRIDOR_WALL)
+    with _floor(spec, {"L": cnode(1, 0), "F": cnode(0, 0)}, spread=0.0) as floor:
+        yield floor
+
+
+@pytest.fixture
+def grid() -> Iterator[Floor]:
+    with _floor(grid_spec("floor", ROWS, COLS, WALL), dict(WEST)) as floor:
+        yield floor
+
+
+def _wait(what: object, timeout: float, why: str, floor: Floor) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if what():  # type: ignore[operator]
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{why} within {timeout} s\n{floor.logs()}")
+
+
+def _check(floor: Floor) -> None:
+    conflicts = find_conflicts(None, floor.checker_profile(), floor.checker_routes())
+    assert conflicts == [], conflicts[:5]
+    assert floor.observer.min_separation() >= 1.0 - POSITION_TOLERANCE
+
+
+def test_a_paused_vehicle_holds_the_one_behind_until_it_drives_again(corridor: Floor
+                                                                      ) -> None:
+    floor = corridor
+    floor.errand("L", cnode(0, CORRIDOR_COLS - 1))
+    floor.errand("F", cnode(2, CORRIDOR_COLS - 1))
+    # Pause the leader in the corridor, as an operator would (startPause from outside).
+    _wait(lambda: (floor.observer.last_state("L") or {}).get("lastNodeId") == str(cnode(1, 2)),
+          20, "the leader did not reach the corridor", floor)
+    floor.observer.instant(MAKER, "L", "startPause")
+    _wait(lambda: floor.api.get_route(floor.map_id, "F").blocked is not None, 10,
+          "the follower's route did not get blocked by the breakdown", floor)
+    paused_at = time.time()
+    time.sleep(3.0)
+    leader = floor.observer.last_state("L") or {}
+    assert leader.get("paused") is True and leader.get("lastNodeId") == str(cnode(1, 2))
+    # The follower stood behind it the whole time: never past the leader's node.
+    follower = floor.api.get_route(floor.map_id, "F")
+    reached = follower.steps[follower.reported].node
+    assert reached not in (cnode(1, 2), cnode(1, 3), cnode(1, 4)), (reached, paused_at)
+    floor.observer.instant(MAKER, "L", "stopPause")
+    floor.wait_done(["L", "F"], 30)
+    _check(floor)
+
+
+def test_a_cancelled_route_ends_where_it_was_released(corridor: Floor) -> None:
+    floor = corridor
+    route = floor.errand("L", cnode(2, CORRIDOR_COLS - 1))
+    _wait(lambda: floor.api.get_route(floor.map_id, "L").reported >= 1, 20,
+          "the vehicle did not start", floor)
+    floor.api.release_route(floor.map_id, "L")  # cut at its released_until step
+    cut = floor.api.get_route(floor.map_id, "L") if floor.api.get_agv(
+        floor.map_id, "L").state == "routed" else None
+    end = str(cut.steps[-1].node) if cut is not None else None
+    _wait(lambda: floor.api.get_agv(floor.map_id, "L").state == "idle", 20,
+          "the cut route did not end with the AGV idle", floor)
+    stands = floor.api.get_agv(floor.map_id, "L").node
+    assert stands != route["goal"]
+    assert end is None or str(stands) == end
+    # The vehicle finished the order there (the update without a horizon), and takes
+    # the next route from there.
+    _wait(lambda: not (floor.observer.last_state("L") or {}).get("nodeStates")
+          and (floor.observer.last_state("L") or {}).get("lastNodeId") == str(stands),
+          10, "the vehicle did not finish the cut order", floor)
+    floor.errand("L", cnode(0, CORRIDOR_COLS - 1))
+    floor.wait_done(["L"], 30)
+
+
+def _same_update_same_content(floor: Floor) -> None:
+    """No update id was ever published twice with different content."""
+    seen: dict[tuple[str, str, int], str] = {}
+    for topic, message in floor.observer.published:
+        if not topic.endswith("/order"):
+            continue
+        key = (message["serialNumber"], message["orderId"], message["orderUpdateId"])
+        content = json.dumps([message["nodes"], message["edges"]], sort_keys=True)
+        # The first node's theta of update 0 is the vehicle's heading when it was sent.
+        assert seen.setdefault(key, content) == content or key[2] == 0, key
+
+
+def test_bridge_killed_and_broker_gone_for_3_s(grid: Floor) -> None:
+    floor = grid
+    legs = {"done": False}
+
+    def faults() -> None:
+        time.sleep(3.0)
+        floor.bridge.stop(kill=True)  # a crash: no clean disconnect
+        time.sleep(1.0)
+        floor.bridge = BridgeProcess(floor.api.http.base_url.__str__(), floor.broker)
+        floor.bridge.start()
+        time.sleep(5.0)
+        floor.broker.stop()
+        time.sleep(3.0)
+        floor.broker.start()
+        legs["done"] = True
+
+    thread = threading.Thread(target=faults)
+    thread.start()
+    try:
+        _shuttle(floor, legs=2, timeout=120)
+    finally:
+        thread.join()
+    assert legs["done"]
+    assert len(floor.finished) == 12
+    _check(floor)
+    _same_update_same_content(floor)
+    assert {a.agv_id: a.connection for a in floor.api.list_agvs(floor.map_id)} == \
+        dict.fromkeys(EAST, "ONLINE")
