@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-js lint typecheck bench openapi clean
+.PHONY: run test test-js vda-agvs lint typecheck bench openapi clean
 
 # The compiled engine's sources too: an edit of native/ rebuilds it (pip install -e).
 $(STAMP): pyproject.toml $(wildcard native/*.cpp native/*.hpp native/CMakeLists.txt)
@@ -28,7 +28,7 @@ typecheck: $(STAMP)
 
 # Tests marked `alone` time two threads side by side: they run after the others, by
 # themselves, since a busy second worker would serialise them.
-test: $(STAMP) lint typecheck test-js
+test: $(STAMP) lint typecheck test-js vda-agvs
 	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not alone"
 	$(BIN)/python -m pytest -m alone
 
@@ -37,6 +37,16 @@ NODE ?= node
 test-js:
 	@command -v $(NODE) >/dev/null 2>&1 || { echo "make: '$(NODE)' not found: the web view's tests need Node.js 18 or later (apt-get install nodejs)" >&2; exit 1; }
 	$(NODE) --test tests/web/js/*.test.mjs
+
+# The third-party virtual AGVs of the VDA 5050 tests (npm vda-5050-lib, pinned by the lock
+# file): `npm ci` once, again when the lock file changes. Without npm the tests that need
+# them say so and are skipped.
+VDA_AGVS := tests/vda5050/agvs
+vda-agvs:
+	@if command -v npm >/dev/null 2>&1; then \
+		[ $(VDA_AGVS)/node_modules/.package-lock.json -nt $(VDA_AGVS)/package-lock.json ] || \
+		(cd $(VDA_AGVS) && npm ci --no-audit --no-fund); \
+	else echo "make: npm not found: the VDA 5050 end-to-end tests will be skipped (apt-get install npm)" >&2; fi
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

@@ -20,6 +20,7 @@ The API layer maps each one to an HTTP problem type; the core never knows about 
 from __future__ import annotations
 
 import math
+from datetime import UTC, datetime
 
 __all__ = [
     "AgvBound",
@@ -109,8 +110,27 @@ class PlanningBudgetExceeded(CoreError):
         self.elapsed_ms = elapsed_ms
 
 
+#: Times above this are Unix seconds (a bridge-driven map's clock), not seconds from 0.
+UNIX_TIMES = 1e8
+
+
+def format_time(at: float) -> str:
+    """A point in time for a message a person reads: "12.5 s" on a map whose clock starts
+    at 0, the clock time in UTC on one that keeps Unix seconds ("23:40:05.276 UTC", not
+    "1.79807e+09 s")."""
+    if math.isfinite(at) and abs(at) > UNIX_TIMES:
+        stamp = datetime.fromtimestamp(at, UTC)
+        return stamp.strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+    return f"{at:.6g} s"
+
+
 def format_span(start: float, end: float) -> str:
-    """A window's times for a message: "[12.5, 30] s", with −∞ (always) and ∞ (no end)."""
+    """A window's times for a message: "[12.5, 30] s", with −∞ (always) and ∞ (no end);
+    Unix times as clock times."""
+    if any(math.isfinite(t) and abs(t) > UNIX_TIMES for t in (start, end)):
+        lo = "always" if start == -math.inf else format_time(start)
+        hi = "no end" if end == math.inf else format_time(end)
+        return f"[{lo}, {hi}]"
     lo = "−∞" if start == -math.inf else f"{start:.6g}"
     hi = "∞" if end == math.inf else f"{end:.6g}"
     return f"[{lo}, {hi}] s"

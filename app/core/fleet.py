@@ -30,6 +30,7 @@ from app.core.errors import (
     PlanningBudgetExceeded,
     RouteRejected,
     format_span,
+    format_time,
 )
 from app.core.events import EventLog
 from app.core.execution import ExecutionModel, StepBounds, WindowColumns, retime_steps
@@ -553,7 +554,7 @@ class Fleet(FleetClosures):
             if start != goal.node or t0 < goal.atime - TIME_EPS:
                 raise AgvBound(
                     f"AGV {agv_id!r} is bound to node {self.map.node_ids[goal.node]!r} from "
-                    f"{goal.atime:.6g} s (the goal of its route): its next route must start "
+                    f"{format_time(goal.atime)} (the goal of its route): its next route must start "
                     "there, no earlier; or its route must be cancelled first"
                 )
             if old.blocked is not None:
@@ -574,7 +575,7 @@ class Fleet(FleetClosures):
             if start != idle.node or t0 < since - TIME_EPS:
                 raise AgvBound(
                     f"AGV {agv_id!r} stands idle at node {self.map.node_ids[idle.node]!r}"
-                    + ("" if idle.since is None else f" since {idle.since:.6g} s")
+                    + ("" if idle.since is None else f" since {format_time(idle.since)}")
                     + ": its route must start there; or the AGV must be removed first"
                 )
             return idle.heading if isinstance(heading, _Unset) else given

@@ -23,7 +23,14 @@ from app.core.closures import (
 )
 from app.core.conflicts import TIME_EPS, overlaps
 from app.core.dispatch import Dispatcher
-from app.core.errors import ClosureRefused, Conflict, CoreError, InvalidRequest, NotFound
+from app.core.errors import (
+    ClosureRefused,
+    Conflict,
+    CoreError,
+    InvalidRequest,
+    NotFound,
+    format_time,
+)
 from app.core.events import EventLog
 from app.core.graph import Arc, NodeId, WarehouseMap
 from app.core.journal import route_record
@@ -142,7 +149,7 @@ class FleetClosures:
                     w.kind, "stands there with no end (at its goal, or broken down)")
                 raise Conflict(
                     f"node {self.map.node_ids[node]!r} cannot be closed from "
-                    f"{start:.6g} s: {w.holder!r} {what} — move or remove it first, or "
+                    f"{format_time(start)}: {w.holder!r} {what} — move or remove it first, or "
                     "close the node from when it has left")
 
     def _closure_place(self, node: int, start: float) -> float:

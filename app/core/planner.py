@@ -11,7 +11,7 @@ import math
 from app.core import engine
 from app.core.conflicts import TIME_EPS
 from app.core.environment import PlanRequest
-from app.core.errors import InvalidRequest, NoRoute, RouteRejected
+from app.core.errors import InvalidRequest, NoRoute, RouteRejected, format_time
 from app.core.execution import WindowColumns
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HEURISTICS, HeuristicCache
@@ -39,10 +39,10 @@ def _start_latest(
         if w.holder == agv_id or w.hi <= start_time + TIME_EPS:
             continue
         if w.lo < start_time + c - TIME_EPS:
-            until = "with no end" if w.hi == math.inf else f"until {w.hi:.6g} s"
+            until = "with no end" if w.hi == math.inf else f"until {format_time(w.hi)}"
             raise NoRoute(
                 f"the start node {wmap.node_ids[start]!r} is held by {w.holder!r} "
-                f"({w.kind} window) at the start time {start_time:.6g} s, {until}: "
+                f"({w.kind} window) at the start time {format_time(start_time)}, {until}: "
                 "start later or elsewhere"
             )
         latest = min(latest, w.lo - c)

@@ -270,3 +270,12 @@ def test_connection_changes_are_written_and_online_asks_for_state() -> None:
     v.on_state(port, state("", 0, 0, []), T0)  # it publishes again: it is back
     assert port.of("patch")[-1] == ("patch", {"connection": "ONLINE"})
     assert math.isfinite(T0)
+
+
+def test_service_messages_write_unix_times_as_clock_times() -> None:
+    from app.core.errors import format_span, format_time
+
+    assert format_time(T0) == "2026-12-23 04:26:40.000 UTC"
+    assert format_time(12.5) == "12.5 s"
+    assert format_span(T0, math.inf) == "[2026-12-23 04:26:40.000 UTC, no end]"
+    assert format_span(1.0, 2.0) == "[1, 2] s"
