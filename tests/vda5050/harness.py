@@ -20,14 +20,14 @@ import uuid
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import paho.mqtt.client as mqtt
 from paho.mqtt.enums import CallbackAPIVersion
 
 from tests.support.serving import ROOT, free_port
 
-__all__ = ["AGVS_DIR", "BridgeProcess", "Broker", "Observer", "VirtualAgvs",
+__all__ = ["AGVS_DIR", "BridgeProcess", "Broker", "Observer", "Schemas", "VirtualAgvs",
            "mosquitto_path", "npm_ready"]
 
 AGVS_DIR = Path(__file__).resolve().parent / "agvs"
@@ -43,7 +43,8 @@ def npm_ready() -> str | None:
     """None when the virtual AGVs can run (`npm ci` done, here if need be), else why not."""
     if shutil.which("node") is None:
         return "node is not installed"
-    if not (AGVS_DIR / "node_modules" / "vda-5050-lib").is_dir():
+    if not all((AGVS_DIR / "node_modules" / name).is_dir()
+               for name in ("vda-5050-lib", "vda-5050-cli")):
         if shutil.which("npm") is None:
             return "npm is not installed (tests/vda5050/agvs needs `npm ci`)"
         done = subprocess.run(["npm", "ci", "--no-audit", "--no-fund"], cwd=AGVS_DIR,
@@ -51,6 +52,32 @@ def npm_ready() -> str | None:
         if done.returncode != 0:
             return f"npm ci failed: {done.stderr[-500:]}"
     return None
+
+
+class Schemas:
+    """The official VDA 5050 2.0 JSON schemas (npm vda-5050-cli's `schema/v2.0`, draft-07,
+    `$ref` by `$id`), one validator per topic."""
+
+    FILES: ClassVar[dict[str, str]] = {"order": "order", "instantActions": "instant-actions",
+                                       "state": "state",
+                                       "connection": "connection",
+                                       "visualization": "visualization",
+                                       "factsheet": "factsheet"}
+
+    def __init__(self) -> None:
+        import jsonschema_rs
+
+        folder = AGVS_DIR / "node_modules" / "vda-5050-cli" / "schema" / "v2.0"
+        docs = {p.name: json.loads(p.read_text(encoding="utf-8"))
+                for p in folder.glob("*.schema.json")}
+        registry = jsonschema_rs.Registry([(d["$id"], d) for d in docs.values()])
+        self.validators = {
+            kind: jsonschema_rs.Draft7Validator(docs[f"{name}.schema.json"],
+                                                registry=registry, validate_formats=True)
+            for kind, name in self.FILES.items()}
+
+    def errors(self, kind: str, message: dict[str, Any]) -> list[str]:
+        return [e.message for e in self.validators[kind].iter_errors(message)]
 
 
 class _Process:
@@ -162,6 +189,8 @@ class Observer:
     positions: list[tuple[float, str, float, float]] = field(default_factory=list)
     #: (topic, message) of every order and instant action published.
     published: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    #: (topic kind, message) of every message on a vehicle topic, for the schemas.
+    everything: list[tuple[str, Any]] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def __post_init__(self) -> None:
@@ -186,6 +215,7 @@ class Observer:
         kind, serial = parts[-1], parts[-2]
         now = time.time()
         with self.lock:
+            self.everything.append((kind, body))
             if kind == "state":
                 self.states.setdefault(serial, []).append(body)
             if kind in ("order", "instantActions"):

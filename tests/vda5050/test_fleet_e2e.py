@@ -15,7 +15,7 @@ import pytest
 
 from tests.support.checker import find_conflicts
 from tests.vda5050.fleet import MAKER, Floor, grid_spec
-from tests.vda5050.harness import mosquitto_path, npm_ready
+from tests.vda5050.harness import Schemas, mosquitto_path, npm_ready
 
 pytestmark = pytest.mark.slow
 
@@ -96,5 +96,12 @@ def test_six_vehicles_cross_and_finish_every_order(floor: Floor) -> None:
         assert agv.vda5050 is not None and agv.vda5050.manufacturer == MAKER
         assert agv.connection == "ONLINE" and agv.last_error is None
     orders = [m for t, m in floor.observer.published if t.endswith("/order")]
-    assert orders and all(m["version"] == "2.0.0" for m in orders)
     assert any(m["orderUpdateId"] > 0 for m in orders)  # released step by step
+    # Every message on the vehicles' topics — the bridge's orders and instant actions, the
+    # vehicles' states, connections and visualizations — valid by the official schemas.
+    schemas = Schemas()
+    kinds: dict[str, int] = {}
+    for kind, message in floor.observer.everything:
+        kinds[kind] = kinds.get(kind, 0) + 1
+        assert schemas.errors(kind, message) == [], (kind, message)
+    assert {"order", "instantActions", "state", "connection", "visualization"} <= set(kinds)
