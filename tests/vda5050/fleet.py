@@ -39,6 +39,9 @@ class Floor:
     spec: dict[str, Any]
     starts: dict[str, int]  # agv id -> node
     spread: float = 0.3
+    #: AGVs whose virtual vehicle runs in a process of its own (a test may kill it alone).
+    solo: tuple[str, ...] = ()
+    solo_agvs: dict[str, VirtualAgvs] = field(default_factory=dict)
     broker: Broker = field(init=False)
     service: ServiceProcess = field(init=False)
     api: AgvClient = field(init=False)
@@ -76,12 +79,20 @@ class Floor:
                              "x": x, "y": y, "theta": 0.0, "lastNodeId": str(node),
                              "speed": SPEED, "spread": self.spread})
         self.observer = Observer(self.broker)
-        self.agvs = VirtualAgvs(self.broker, vehicles)
+        for vehicle in vehicles:
+            if vehicle["serialNumber"] in self.solo:
+                own = VirtualAgvs(self.broker, [vehicle])
+                own.start()
+                self.solo_agvs[vehicle["serialNumber"]] = own
+        self.agvs = VirtualAgvs(self.broker, [v for v in vehicles
+                                              if v["serialNumber"] not in self.solo])
         self.agvs.start()
         self.bridge = BridgeProcess(url, self.broker)
         self.bridge.start()
 
     def stop(self) -> None:
+        for own in self.solo_agvs.values():
+            own.close()
         for part in ("bridge", "agvs", "observer", "broker"):
             thing = getattr(self, part, None)
             if thing is not None:

@@ -189,6 +189,8 @@ class Observer:
     positions: list[tuple[float, str, float, float]] = field(default_factory=list)
     #: (topic, message) of every order and instant action published.
     published: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    #: (receive time, serial number, state) of every state.
+    timed_states: list[tuple[float, str, dict[str, Any]]] = field(default_factory=list)
     #: (topic kind, message) of every message on a vehicle topic, for the schemas.
     everything: list[tuple[str, Any]] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
@@ -218,6 +220,7 @@ class Observer:
             self.everything.append((kind, body))
             if kind == "state":
                 self.states.setdefault(serial, []).append(body)
+                self.timed_states.append((now, serial, body))
             if kind in ("order", "instantActions"):
                 self.published.append((message.topic, body))
             position = body.get("agvPosition") if isinstance(body, dict) else None

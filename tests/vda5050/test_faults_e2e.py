@@ -42,13 +42,13 @@ CORRIDOR_WALL = [cnode(r, c) for r in (0, 2) for c in range(1, CORRIDOR_COLS - 1
 
 
 @contextlib.contextmanager
-def _floor(spec: dict[str, object], starts: dict[str, int], spread: float = 0.3
-           ) -> Iterator[Floor]:
+def _floor(spec: dict[str, object], starts: dict[str, int], spread: float = 0.3,
+           solo: tuple[str, ...] = ()) -> Iterator[Floor]:
     missing = "mosquitto is not installed (apt-get install mosquitto; .ci/run does)" \
         if mosquitto_path() is None else npm_ready()
     if missing:
         pytest.skip(missing)
-    floor = Floor(spec, starts, spread)
+    floor = Floor(spec, starts, spread, solo)
     try:
         floor.start()
         yield floor
@@ -61,6 +61,14 @@ def corridor() -> Iterator[Floor]:
     # Vehicles at both west corners; no spread of speeds, so that the leader stays ahead.
     spec = grid_spec("corridor", 3, CORRIDOR_COLS, CORRIDOR_WALL)
     with _floor(spec, {"L": cnode(1, 0), "F": cnode(0, 0)}, spread=0.0) as floor:
+        yield floor
+
+
+@pytest.fixture
+def corridor_solo_leader() -> Iterator[Floor]:
+    spec = grid_spec("corridor", 3, CORRIDOR_COLS, CORRIDOR_WALL)
+    with _floor(spec, {"L": cnode(1, 0), "F": cnode(0, 0)}, spread=0.0, solo=("L",)) \
+            as floor:
         yield floor
 
 
@@ -172,3 +180,25 @@ def test_bridge_killed_and_broker_gone_for_3_s(grid: Floor) -> None:
     _same_update_same_content(floor)
     assert {a.agv_id: a.connection for a in floor.api.list_agvs(floor.map_id)} == \
         dict.fromkeys(EAST, "ONLINE")
+
+
+def test_a_vehicle_gone_mid_route_keeps_what_it_holds(corridor_solo_leader: Floor) -> None:
+    floor = corridor_solo_leader
+    floor.errand("L", cnode(0, CORRIDOR_COLS - 1))
+    floor.errand("F", cnode(2, CORRIDOR_COLS - 1))
+    _wait(lambda: floor.api.get_route(floor.map_id, "L").reported >= 2, 20,
+          "the leader did not get into the corridor", floor)
+    floor.solo_agvs["L"].stop(kill=True)  # its process dies: the broker sends its last will
+    _wait(lambda: floor.api.get_agv(floor.map_id, "L").connection == "CONNECTIONBROKEN", 10,
+          "the bridge did not write CONNECTIONBROKEN", floor)
+    leader = floor.api.get_route(floor.map_id, "L")
+    time.sleep(2.0)
+    # Nothing was freed behind the vehicle that went away, so the follower was not
+    # released onto the node it was last seen at (nor past it).
+    assert floor.api.get_route(floor.map_id, "L").reported == leader.reported
+    follower = floor.api.get_route(floor.map_id, "F")
+    held = leader.steps[leader.reported].node
+    assert held not in [s.node for s in follower.steps[: follower.released_until + 1]]
+    # An operator takes it off the floor: the follower goes on and finishes.
+    floor.api.remove_agv(floor.map_id, "L")
+    floor.wait_done(["F"], 30)
