@@ -394,9 +394,10 @@ class AgvClient:
         return self._get(_Call("GET", f"/v1/maps/{_seg(map_id)}/routes/{_seg(agv_id)}"),
                          RoutePublic)
 
-    def release_route(self, map_id: str, agv_id: str) -> None:
+    def release_route(self, map_id: str, agv_id: str, stop_now: bool = False) -> None:
+        """DELETE the route (`stop_now`: `?stop=now`, cancelOrder to a bound vehicle)."""
         self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/routes/{_seg(agv_id)}",
-                         ok=(204,)))
+                         params={"stop": "now"} if stop_now else None, ok=(204,)))
 
     def list_reservations(self, map_id: str, node: NodeId | None = None,
                           agv_id: str | None = None, start: float | None = None,
@@ -570,9 +571,10 @@ class AsyncAgvClient:
         return await self._get(
             _Call("GET", f"/v1/maps/{_seg(map_id)}/routes/{_seg(agv_id)}"), RoutePublic)
 
-    async def release_route(self, map_id: str, agv_id: str) -> None:
+    async def release_route(self, map_id: str, agv_id: str, stop_now: bool = False) -> None:
+        """DELETE the route (`stop_now`: `?stop=now`, cancelOrder to a bound vehicle)."""
         await self._send(_Call("DELETE", f"/v1/maps/{_seg(map_id)}/routes/{_seg(agv_id)}",
-                               ok=(204,)))
+                               params={"stop": "now"} if stop_now else None, ok=(204,)))
 
     async def list_reservations(self, map_id: str, node: NodeId | None = None,
                                 agv_id: str | None = None, start: float | None = None,

@@ -1,4 +1,4 @@
-"""Run every benchmark (issues 2, 5, 10, 12, 13 and 14), rewrite docs/benchmarks.md's tables
+"""Run every benchmark (issues 2, 5, 10, 12, 13, 14 and 22), rewrite docs/benchmarks.md's tables
 and plots.
 
     make bench                      # = .venv/bin/python bench/run_all.py
@@ -55,6 +55,8 @@ QUICK: dict[str, list[str]] = {
     "profile": ["profile_core.py", "--queries", "30"],
     "durability": ["durability_bench.py", "--rounds", "7", "--commits", "200"],
     "parallel": ["parallel_bench.py", "--rounds", "5", "--seconds", "3"],
+    # Issue 22: third-party VDA 5050 virtual AGVs through the bridge (needs mosquitto, npm).
+    "vda5050": ["vda5050_fleet.py", "--agvs", "20", "--size", "10", "--seconds", "120"],
     # The league's rules (bench/league.py): the adapter's policy as the judge ran it, and
     # the policy for throughput at 1,000 and 5,000 ticks; the second instance.
     "league-adapter-1000": ["league.py", "--instance", LORR, "--ticks", "1000"],
@@ -73,7 +75,7 @@ FULL: dict[str, list[str]] = {
 ALONE = frozenset({"durability", "parallel"})
 # The longest first: it takes one worker for most of the run, the rest share the other.
 ORDER = ("league-best-5000", "scale", "heuristics", "core", "peers", "algorithms", "batch",
-         "profile", "durability", "parallel", "league-adapter-1000", "league-best-1000",
+         "profile", "vda5050", "durability", "parallel", "league-adapter-1000", "league-best-1000",
          "league-second-1000")
 
 
@@ -350,6 +352,21 @@ def sec_scale(runs: list[dict[str, Any]]) -> str:
     ])
 
 
+def sec_vda5050(r: dict[str, Any]) -> str:
+    d = r["data"]
+    return (f"### VDA 5050: third-party virtual AGVs through the bridge (issue 22)\n\n"
+            f"`{r['command']}` ({r['seconds']:.0f} s): {d['agvs']} vda-5050-lib 1.4.0 virtual "
+            f"AGVs on mosquitto, a {d['grid']} confirmed grid, random errands for "
+            f"{d['seconds']} s, driven by `agv-planner vda5050` through a real server.\n\n"
+            + table(["errands done", "refused", "min separation m", "releases",
+                     "release → vehicle p50 s", "p99 s", "base-end stops",
+                     "… with an update due"],
+                    [[d["errands_done"], d["errands_refused"], f(d["min_separation_m"]),
+                      d["releases"], f(d["release_to_vehicle_p50_s"], 3),
+                      f(d["release_to_vehicle_p99_s"], 3), d["base_end_stops"],
+                      d["base_end_stops_update_due"]]]))
+
+
 def sec_profile(r: dict[str, Any]) -> str:
     d = r["data"]
     rows = [[f"`{x['function']}`", f(x["share"] * 100, 1) + " %", f(x["tottime_s"], 3),
@@ -501,6 +518,8 @@ def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]]
         parts += [sec_scale(scale_runs), ""]
     if results.get("profile", {}).get("data"):
         parts += [sec_profile(results["profile"]), ""]
+    if results.get("vda5050", {}).get("data"):
+        parts += [sec_vda5050(results["vda5050"]), ""]
     if results.get("durability", {}).get("data"):
         parts += [sec_durability(results["durability"]), ""]
     if results.get("parallel", {}).get("data"):

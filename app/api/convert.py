@@ -124,6 +124,7 @@ def route_public(fleet: Fleet, route: Route) -> RoutePublic:
             by=wait_public(fleet, route.blocked_by[0]) if route.blocked_by else None),
         reported=route.reported,
         cancelled=route.cancelled,
+        stop_now=getattr(route, "stop_now", False),
         reason=route.reason,
         for_agv=route.for_agv,
     )

@@ -717,25 +717,35 @@ class Fleet(FleetClosures):
                               StepBounds({}, {}, {}))
         return result.steps
 
-    def release_route(self, agv_id: str) -> Route:
+    def release_route(self, agv_id: str, stop_now: bool = False) -> Route:
         """Cancel the AGV's route. Timetable maps: every window it holds is released.
         Confirmed maps: the route is cut at its stop point (its breakdown node, else its
-        last released step) and everything beyond is freed; the AGV drives there and then
-        stands idle there."""
+        last released step; for an AGV bound to a VDA 5050 vehicle always the last
+        released step: a base cannot be shortened) and everything beyond is freed; the AGV
+        drives there and then stands idle there. `stop_now` (a bound AGV only): the vehicle
+        is sent cancelOrder instead, and what was released stays held until it reports or
+        an operator puts it where it stands."""
         with self._changing():
             route = self._route_of(agv_id)
+            bound = agv_id in self.links
+            if stop_now and not bound:
+                raise InvalidRequest(f"AGV {agv_id!r} is not bound to a VDA 5050 vehicle: "
+                                     "'stop=now' sends cancelOrder to one")
             if self.confirmed and route.reported < len(route.steps) - 1:
-                route = self._cut(route)
+                route.stop_now = stop_now
+                route = self._cut(route, at_release=bound)
             else:
                 self.routes.pop(agv_id)
                 self._release_all(agv_id)
                 self.events.append("route.released", route.snapshot())
                 self.dispatch.release_all()
-            self._record("route.release", agv=agv_id)
+            self._record("route.release", agv=agv_id,
+                         **({"stop_now": True} if stop_now else {}))
             return route.snapshot()
 
-    def _cut(self, route: Route) -> Route:
-        k = route.delay[0] if route.delay is not None and route.delay[1] == math.inf \
+    def _cut(self, route: Route, at_release: bool = False) -> Route:
+        broken = route.delay is not None and route.delay[1] == math.inf
+        k = route.delay[0] if broken and not at_release and route.delay is not None \
             else route.released_until
         k = max(k, route.reported)
         n = len(route.steps)
@@ -1173,6 +1183,8 @@ class Fleet(FleetClosures):
             update = after + 1
             if update < len(sent):  # already sent: the same update again
                 released = sent[update]
+            elif getattr(route, "stop_now", False):
+                return None  # the vehicle was sent cancelOrder: nothing more to drive
             elif route.released_until > sent[after] or route.order_shape != shapes[after]:
                 # The base grew, or the horizon changed (a cut, a re-plan): both need the
                 # vehicle to hear of it.

@@ -54,7 +54,7 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
         with fleet._lock:
             fleet._recommit_replan(route_from_record(a["agv"], a["route"]))
     elif op == "route.release":
-        fleet.release_route(a["agv"])
+        fleet.release_route(a["agv"], a.get("stop_now", False))
     elif op == "report":
         fleet.report(a["agv"], a["node"], a["time"], a["step"], a.get("expired"))
     elif op == "report_time":

@@ -68,6 +68,10 @@ class Route:
     delay: tuple[int, float] | None = None
     #: Cancelled on a confirmed map: cut at its stop point, driven there, then idle.
     cancelled: bool = False
+    #: VDA 5050: cancelled with `?stop=now` — the vehicle gets cancelOrder, no more
+    #: updates; what was released stays held until it reports or an operator says where
+    #: it stands.
+    stop_now: bool = False
     #: VDA 5050: released_until of each order update sent (index = orderUpdateId).
     order_updates: list[int] = field(default_factory=list)
     #: ... and the nodes each update's route had (`order_shape`): a cut or a re-plan that

@@ -141,6 +141,10 @@ class RoutePublic(BaseModel):
     reported: int = Field(0, description="Index of the last step its AGV reported.")
     cancelled: bool = Field(False, description="Cancelled on a confirmed map: cut at its "
                             "stop point; the AGV drives there and then stands idle.")
+    stop_now: bool = Field(False, description="Cancelled with `?stop=now` (an AGV bound "
+                           "to a VDA 5050 vehicle): the vehicle is sent `cancelOrder`; "
+                           "what was released stays held until it reports or an operator "
+                           "puts it where it stands (`PUT …/agvs/{agv_id}`).")
     reason: Literal["request", "replan", "make_way"] = Field(
         "request", description="Why it was planned: a route request, a re-plan, or "
         "`make_way`: an idle AGV moved out of the way of `for_agv`'s request.")

@@ -34,9 +34,12 @@ __all__ = ["Bridge", "BridgeConfig", "parse_broker"]
 
 log = logging.getLogger("agv.vda5050")
 
-#: Seconds between two looks at every map and binding (the safety net), and between two
-#: heartbeats of a bridge-driven map's clock.
+#: Seconds between two looks at every map and binding (new ones served within that), two
+#: asks for every bound vehicle's next update (the safety net: events do it at once; a
+#: short interval would keep the one worker busy while releases wait), and two heartbeats
+#: of a bridge-driven map's clock.
 RESCAN_EVERY = 2.0
+SYNC_EVERY = 10.0
 CLOCK_EVERY = 1.0
 #: Events that may change what a vehicle should have: its route's release or horizon.
 ORDER_EVENTS = {"route.committed", "route.advanced", "route.released", "route.retimed",
@@ -164,13 +167,15 @@ class Bridge:
         self.mqtt.loop_start()
         log.info("bridge: API %s, broker %s:%d, interface %s", self.config.api, host, port,
                  self.config.interface_name)
-        next_scan = next_clock = 0.0
+        next_scan = next_clock = next_sync = 0.0
         try:
             while not self.stopping.is_set():
                 now = time.time()
                 if now >= next_scan:
                     next_scan = now + RESCAN_EVERY
-                    self._guard(self._rescan)
+                    self._guard(self._rescan, now >= next_sync)
+                    if now >= next_sync:
+                        next_sync = now + SYNC_EVERY
                 if now >= next_clock:
                     next_clock = now + CLOCK_EVERY
                     self._guard(self._heartbeat)
@@ -202,6 +207,11 @@ class Bridge:
             for vehicle in self.vehicles.values():
                 if vehicle.map_id == map_id and (agv_id is None or vehicle.agv_id == agv_id):
                     vehicle.sync(self)
+        elif item[0] == "stop":
+            _, map_id, agv_id = item
+            for vehicle in self.vehicles.values():
+                if (vehicle.map_id, vehicle.agv_id) == (map_id, agv_id):
+                    vehicle.stop_now(self)
         elif item[0] == "connected":
             log.info("connected to the broker: asking every vehicle for its state")
             for vehicle in self.vehicles.values():
@@ -226,9 +236,9 @@ class Bridge:
         elif found[2] == "connection" and isinstance(body.get("connectionState"), str):
             vehicle.on_connection(self, body["connectionState"])
 
-    def _rescan(self) -> None:
+    def _rescan(self, sync_all: bool) -> None:
         """Every map, every binding: new ones get a vehicle (and an event stream), gone
-        ones are dropped; every vehicle is asked for its next order update."""
+        ones are dropped; with `sync_all`, every vehicle is asked for its next update."""
         bound: dict[tuple[str, str], tuple[str, str]] = {}
         maps = [m.id for m in self.api.list_maps()]
         for map_id in maps:
@@ -241,6 +251,7 @@ class Bridge:
             if bound.get(key) != (vehicle.map_id, vehicle.agv_id):
                 log.info("%s/%s is no longer bound to %s", *key, vehicle.agv_id)
                 del self.vehicles[key]
+        new = []
         for key, (map_id, agv_id) in bound.items():
             if key not in self.vehicles:
                 vehicle = Vehicle(map_id, agv_id, *key,
@@ -248,9 +259,10 @@ class Bridge:
                 self.vehicles[key] = vehicle
                 log.info("%s on map %s is vehicle %s/%s", agv_id, map_id, *key)
                 vehicle.request_state(self)  # nothing is sent before we know what it has
+                new.append(vehicle)
             if map_id not in self.streams or not self.streams[map_id].is_alive():
                 self._follow(map_id)
-        for vehicle in list(self.vehicles.values()):
+        for vehicle in list(self.vehicles.values()) if sync_all else new:
             vehicle.sync(self)
 
     def _heartbeat(self) -> None:
@@ -277,6 +289,8 @@ class Bridge:
                         last = event.id if event.id is not None else last
                         if event.type in ORDER_EVENTS:
                             data = event.data if isinstance(event.data, dict) else {}
+                            if event.type == "route.released" and data.get("stop_now"):
+                                self.inbox.put(("stop", map_id, data.get("agv_id")))
                             self.inbox.put(("event", map_id, data.get("agv_id")))
                         elif event.type == "reset":
                             self.inbox.put(("event", map_id, None))

@@ -187,6 +187,14 @@ class Vehicle:
         self.cancelling = True
         self.instant(port, [msg.action("cancelOrder")])
 
+    def stop_now(self, port: Port) -> None:
+        """`DELETE …/routes/{agv_id}?stop=now`: cancelOrder; the service sends no more
+        updates of the order and keeps what was released held (the vehicle stops where
+        it is, maybe mid-edge)."""
+        log.warning("cancelOrder to %s/%s: its route was cancelled with stop=now",
+                    self.manufacturer, self.serial)
+        self.instant(port, [msg.action("cancelOrder")])
+
     def instant(self, port: Port, actions: list[dict[str, Any]]) -> None:
         port.publish(self, "instantActions", msg.instant_actions(
             self.manufacturer, self.serial, port.header_id(self, "instantActions"),

@@ -202,3 +202,24 @@ def test_a_vehicle_gone_mid_route_keeps_what_it_holds(corridor_solo_leader: Floo
     # An operator takes it off the floor: the follower goes on and finishes.
     floor.api.remove_agv(floor.map_id, "L")
     floor.wait_done(["F"], 30)
+
+
+def test_stop_now_sends_cancel_order_and_keeps_what_was_released(corridor: Floor) -> None:
+    floor = corridor
+    floor.errand("L", cnode(0, CORRIDOR_COLS - 1))
+    _wait(lambda: floor.api.get_route(floor.map_id, "L").reported >= 1, 20,
+          "the vehicle did not start", floor)
+    floor.api.release_route(floor.map_id, "L", stop_now=True)
+    _wait(lambda: not (floor.observer.last_state("L") or {}).get("nodeStates")
+          and not (floor.observer.last_state("L") or {}).get("driving"), 10,
+          "the vehicle did not stop on cancelOrder", floor)
+    cancels = [m for t, m in floor.observer.published if t.endswith("/instantActions")
+               and m["actions"][0]["actionType"] == "cancelOrder"]
+    assert cancels, floor.logs()
+    time.sleep(1.0)
+    route = floor.api.get_route(floor.map_id, "L")  # still held: it stopped somewhere
+    assert route.stop_now and route.reported < len(route.steps) - 1
+    state = floor.observer.last_state("L") or {}
+    # The operator says where it stands: the AGV is idle there, its route gone.
+    floor.api.set_agv_idle(floor.map_id, "L", int(state["lastNodeId"]))
+    assert floor.api.get_agv(floor.map_id, "L").state == "idle"

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from datetime import UTC, datetime
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 from urllib.parse import quote
 
 from fastapi import APIRouter, Query, Response, status
@@ -132,12 +132,20 @@ def get_route(agv_id: AgvIdPath, fleet: FleetDep) -> RoutePublic:
     description="Cancels the order. Timetable maps: every window of the route is released "
     "and the AGV holds nothing. Confirmed maps (positive confirmation): the route is cut at "
     "its stop point — its breakdown node, else its `released_until` step — and everything "
-    "beyond is freed; the AGV goes on reporting up to that step and then stands idle there. "
-    "(A vehicle found standing somewhere is `PUT` idle at that node instead.)",
+    "beyond is freed; the AGV goes on reporting up to that step and then stands idle there "
+    "(an AGV bound to a VDA 5050 vehicle: always at its `released_until` step, and the "
+    "bridge sends the update without a horizon). `?stop=now` (a bound AGV only, `422` "
+    "otherwise): the bridge sends the vehicle `cancelOrder` instead; it stops where it is, "
+    "and what was released stays held until it reports or an operator puts it where it "
+    "stands (`PUT …/agvs/{agv_id}`). (A vehicle found standing somewhere is `PUT` idle at "
+    "that node instead.)",
     responses=problems(404, 422),
 )
-def release_route(agv_id: AgvIdPath, fleet: FleetDep) -> Response:
-    fleet.release_route(agv_id)
+def release_route(agv_id: AgvIdPath, fleet: FleetDep,
+                  stop: Annotated[Literal["now"] | None, Query(
+                      description="`now`: send the bound VDA 5050 vehicle `cancelOrder`."
+                  )] = None) -> Response:
+    fleet.release_route(agv_id, stop_now=stop == "now")
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
