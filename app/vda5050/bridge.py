@@ -41,9 +41,10 @@ log = logging.getLogger("agv.vda5050")
 RESCAN_EVERY = 2.0
 SYNC_EVERY = 10.0
 CLOCK_EVERY = 1.0
-#: Events that may change what a vehicle should have: its route's release or horizon.
-ORDER_EVENTS = {"route.committed", "route.advanced", "route.released", "route.retimed",
-                "route.blocked", "route.left_order"}
+#: Events that may change what a vehicle should have: its route's release or horizon (a
+#: new route or a re-plan, a release, a cut). Re-timings move times only, which an order
+#: does not carry: they would cost one request each for nothing.
+ORDER_EVENTS = {"route.committed", "route.advanced", "route.released"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,6 +72,10 @@ class Bridge:
         self.inbox: queue.Queue[tuple[Any, ...]] = queue.Queue()
         self.vehicles: dict[tuple[str, str], Vehicle] = {}  # (manufacturer, serial)
         self.streams: dict[str, threading.Thread] = {}
+        #: (map, agv or None for all) whose order may have changed: synced once the inbox
+        #: is empty, so a burst of events costs one request per vehicle, not one each.
+        self.dirty: set[tuple[str, str | None]] = set()
+        self.dirty_since = 0.0
         self.stopping = threading.Event()
         self._headers: dict[tuple[str, str, str], int] = {}
         # Header ids go on from the start time, so a restarted bridge's ids are later ones.
@@ -184,6 +189,9 @@ class Bridge:
                 except queue.Empty:
                     continue
                 self._guard(self._handle, item)
+                # Not later than 0.1 s after the first, should the inbox never run dry.
+                if self.dirty and (self.inbox.empty() or time.time() - self.dirty_since > 0.1):
+                    self._guard(self._sync_dirty)
         finally:
             self.mqtt.disconnect()
             self.mqtt.loop_stop()
@@ -203,10 +211,9 @@ class Bridge:
         if item[0] == "mqtt":
             self._on_vehicle_message(item[1], item[2], item[3])
         elif item[0] == "event":
-            _, map_id, agv_id = item
-            for vehicle in self.vehicles.values():
-                if vehicle.map_id == map_id and (agv_id is None or vehicle.agv_id == agv_id):
-                    vehicle.sync(self)
+            if not self.dirty:
+                self.dirty_since = time.time()
+            self.dirty.add((item[1], item[2]))
         elif item[0] == "stop":
             _, map_id, agv_id = item
             for vehicle in self.vehicles.values():
@@ -216,6 +223,12 @@ class Bridge:
             log.info("connected to the broker: asking every vehicle for its state")
             for vehicle in self.vehicles.values():
                 vehicle.request_state(self)
+
+    def _sync_dirty(self) -> None:
+        dirty, self.dirty = self.dirty, set()
+        for vehicle in list(self.vehicles.values()):
+            if (vehicle.map_id, vehicle.agv_id) in dirty or (vehicle.map_id, None) in dirty:
+                vehicle.sync(self)
 
     def _on_vehicle_message(self, name: str, payload: bytes, received: float) -> None:
         found = msg.parse_topic(name, self.config.interface_name)
