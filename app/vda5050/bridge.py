@@ -189,8 +189,8 @@ class Bridge:
                 except queue.Empty:
                     continue
                 self._guard(self._handle, item)
-                # Not later than 0.1 s after the first, should the inbox never run dry.
-                if self.dirty and (self.inbox.empty() or time.time() - self.dirty_since > 0.1):
+                # Not later than 20 ms after the first, should the inbox never run dry.
+                if self.dirty and (self.inbox.empty() or time.time() - self.dirty_since > 0.02):
                     self._guard(self._sync_dirty)
         finally:
             self.mqtt.disconnect()
