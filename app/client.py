@@ -215,8 +215,8 @@ def _hold(map_id: str, agv_id: str, node: NodeId, start: float | None,
 
 
 def _progress(map_id: str, agv_id: str, node: NodeId | None, time: float | None,
-              step: int | None = None) -> _Call:
-    body = _drop_none({"node": node, "time": time, "step": step})
+              step: int | None = None, heading: float | None = None) -> _Call:
+    body = _drop_none({"node": node, "time": time, "step": step, "heading": heading})
     return _Call("POST", f"/v1/maps/{_seg(map_id)}/agvs/{_seg(agv_id)}/progress", body=body)
 
 
@@ -446,9 +446,12 @@ class AgvClient:
                          ok=(204,)))
 
     def report_progress(self, map_id: str, agv_id: str, node: NodeId | None = None,
-                        time: float | None = None, step: int | None = None
-                        ) -> ProgressPublic:
-        return self._get(_progress(map_id, agv_id, node, time, step), ProgressPublic)
+                        time: float | None = None, step: int | None = None,
+                        heading: float | None = None) -> ProgressPublic:
+        """`heading`: radians, as a VDA 5050 vehicle reports it (its next order's first
+        theta)."""
+        return self._get(_progress(map_id, agv_id, node, time, step, heading),
+                         ProgressPublic)
 
     def report_delay(self, map_id: str, agv_id: str, until: float | None,
                      node: NodeId | None = None) -> ProgressPublic:
@@ -624,9 +627,11 @@ class AsyncAgvClient:
                                ok=(204,)))
 
     async def report_progress(self, map_id: str, agv_id: str, node: NodeId | None = None,
-                              time: float | None = None, step: int | None = None
-                              ) -> ProgressPublic:
-        return await self._get(_progress(map_id, agv_id, node, time, step), ProgressPublic)
+                              time: float | None = None, step: int | None = None,
+                              heading: float | None = None) -> ProgressPublic:
+        """`heading`: radians, as a VDA 5050 vehicle reports it."""
+        return await self._get(_progress(map_id, agv_id, node, time, step, heading),
+                               ProgressPublic)
 
     async def report_delay(self, map_id: str, agv_id: str, until: float | None,
                            node: NodeId | None = None) -> ProgressPublic:

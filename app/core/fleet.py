@@ -153,6 +153,9 @@ class Fleet(FleetClosures):
         #: bridge reported for them (for metrics).
         self.links: dict[str, VdaLink] = {}
         self.order_rejections = 0
+        #: The heading (radians, as the vehicle reports it) of each AGV's last report that
+        #: gave one.
+        self.reported_heading: dict[str, float] = {}
         #: The map's clock: the latest time a report or heartbeat carried (never goes back).
         self.map_time = -math.inf
         self.events = EventLog(events_kept)
@@ -785,8 +788,8 @@ class Fleet(FleetClosures):
 
     # -- reports ---------------------------------------------------------------------------
     def report(self, agv_id: str, node: NodeId, time: float | None = None,
-               step: int | None = None, expired: list[dict[str, Any]] | None = None
-               ) -> Report:
+               step: int | None = None, expired: list[dict[str, Any]] | None = None,
+               heading: float | None = None) -> Report:
         """The AGV reached `node` (step `step` of its route) at `time`: the windows it has
         left are freed, its timetable (and the ones behind it) re-timed if it is late or
         early, and the releases extended."""
@@ -795,6 +798,9 @@ class Fleet(FleetClosures):
             if self.confirmed and time is None:
                 raise InvalidRequest("on a confirmed map a progress report needs its 'time'")
             k = self._reported_step(route, self.map.index(node), step, node)
+            if heading is not None:
+                # VDA 5050: the next order's first theta is the heading the vehicle has.
+                self.reported_heading[agv_id] = float(heading)
             if k == route.reported:
                 return Report(agv_id, route.steps[k].node, time, 0.0, 0, [], route.snapshot())
             if self.confirmed and k > route.released_until:
@@ -821,6 +827,7 @@ class Fleet(FleetClosures):
                 self._park_idle(route)
             self.dispatch.release_all()
             self._record("report", agv=agv_id, node=node, time=time, step=k,
+                         **({"heading": heading} if heading is not None else {}),
                          **self._expire_make_way(expired))
             return Report(agv_id, route.steps[k].node, time, late, released, retimed,
                           route.snapshot())
@@ -1068,6 +1075,7 @@ class Fleet(FleetClosures):
             self.vehicles.pop(agv_id, None)
             self.movable.discard(agv_id)
             self.links.pop(agv_id, None)
+            self.reported_heading.pop(agv_id, None)
             self._release_all(agv_id)
             self.events.append("agv.removed", {"agv_id": agv_id})
             self.dispatch.release_all()

@@ -189,4 +189,5 @@ class FleetState:
     #: AGVs bound to VDA 5050 vehicles (vda_link.VdaLink), and the rejections counted.
     links: dict[str, Any] = field(default_factory=dict)
     order_rejections: int = 0
+    reported_heading: dict[str, float] = field(default_factory=dict)
 

@@ -56,7 +56,8 @@ def apply(fleet: Fleet, op: str, a: dict[str, Any]) -> None:
     elif op == "route.release":
         fleet.release_route(a["agv"], a.get("stop_now", False))
     elif op == "report":
-        fleet.report(a["agv"], a["node"], a["time"], a["step"], a.get("expired"))
+        fleet.report(a["agv"], a["node"], a["time"], a["step"], a.get("expired"),
+                     a.get("heading"))
     elif op == "report_time":
         fleet.report_time(a["agv"], a["time"], a.get("expired"))
     elif op == "delay":
@@ -109,7 +110,7 @@ def capture(fleet: Fleet) -> FleetState:
             {i: c.copy() for i, c in fleet.closures.items()},
             dict(fleet.dispatch.closure_pending), fleet.next_closure,
             dict(fleet.vehicles), set(fleet.movable), dict(fleet.links),
-            fleet.order_rejections)
+            fleet.order_rejections, dict(fleet.reported_heading))
 
 
 def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
@@ -144,4 +145,5 @@ def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, ma
     # getattr: snapshots pickled before VDA 5050 bindings existed lack the fields.
     fleet.links.update(getattr(state, "links", {}))
     fleet.order_rejections = getattr(state, "order_rejections", 0)
+    fleet.reported_heading.update(getattr(state, "reported_heading", {}))
     return fleet

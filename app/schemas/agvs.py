@@ -128,6 +128,10 @@ class ProgressCreate(BaseModel):
                               "confirmed maps; timetable maps: unknown, nothing re-timed).")
     step: int | None = Field(None, ge=0, description="Index into the route's `steps`; "
                              "needed where the rest of the route visits the node twice.")
+    heading: float | None = Field(
+        None, ge=-10.0, le=10.0, allow_inf_nan=False, description="The vehicle's heading "
+        "there as it reports it (VDA 5050 `agvPosition.theta`, radians): the first node's "
+        "`theta` of its next order. Absent: unknown.")
 
     @model_validator(mode="after")
     def _one(self) -> ProgressCreate:

@@ -123,9 +123,11 @@ class Bridge:
                 return None
             raise
 
-    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int) -> bool:
+    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int,
+                        heading: float | None = None) -> bool:
         try:
-            self.api.report_progress(vehicle.map_id, vehicle.agv_id, node, time, step)
+            self.api.report_progress(vehicle.map_id, vehicle.agv_id, node, time, step,
+                                     heading)
         except ApiError as exc:  # e.g. a step reported before a restart: nothing to redo
             log.warning("progress of %s at node %s (step %d) refused: %s", vehicle.agv_id,
                         node, step, exc)

@@ -55,8 +55,9 @@ class Port(Protocol):
 
     def get_route(self, vehicle: Vehicle) -> dict[str, Any] | None: ...
 
-    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int) -> bool:
-        """True when the service took it."""
+    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int,
+                        heading: float | None = None) -> bool:
+        """True when the service took it; `heading` as the vehicle reports it."""
 
     def report_delay(self, vehicle: Vehicle, until: float | None) -> None: ...
 
@@ -162,14 +163,18 @@ class Vehicle:
                 return False
             self._publish_order(port, update)
 
-    def _message(self, port: Port, order: dict[str, Any]) -> dict[str, Any]:
-        theta = None
+    def _theta(self) -> float | None:
+        """The heading the vehicle last reported (`agvPosition.theta`), if any."""
         position = (self.state or {}).get("agvPosition")
-        if isinstance(position, dict) and isinstance(position.get("theta"), int | float):
-            theta = float(position["theta"])
+        theta = position.get("theta") if isinstance(position, dict) else None
+        return float(theta) if isinstance(theta, int | float) else None
+
+    def _message(self, port: Port, order: dict[str, Any]) -> dict[str, Any]:
         header = port.header_id(self, "order")
         self.order_headers.add(header)
-        return msg.order_message(order, header, port.now(), theta)
+        # The service's first theta is the heading reported at the last node; the state
+        # in hand is fresher (a vehicle turned by an operator, a bridge restarted).
+        return msg.order_message(order, header, port.now(), self._theta())
 
     def _publish_order(self, port: Port, order: dict[str, Any]) -> None:
         message = self._message(port, order)
@@ -240,7 +245,7 @@ class Vehicle:
             self.refused_sequence = found.sequence_id
             return
         at = msg.report_time(state, received, self.last_report)
-        if port.report_progress(self, found.node, at, found.step):
+        if port.report_progress(self, found.node, at, found.step, self._theta()):
             self.reported_sequence = found.sequence_id
             self.last_report = at
         else:  # refused (e.g. reported before a restart): not again for the same state

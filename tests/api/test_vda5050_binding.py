@@ -112,3 +112,19 @@ def test_the_binding_survives_a_restart(tmp_path: Path) -> None:
         agv = client.get(f"{base}/agvs/A").json()
         assert agv["vda5050"] == BINDING and agv["connection"] == "ONLINE"
         assert agv["last_error"] == "x"
+
+
+def test_a_bound_agvs_first_theta_is_the_heading_it_reported(client: TestClient) -> None:
+    base = confirmed(client)
+    bound(client, base)
+    client.post(f"{base}/routes", json={"agv_id": "A", "goal": 3, "start_time": 0.0})
+    first = client.get(f"{base}/routes/A/order").json()["nodes"][0]["nodePosition"]
+    assert "theta" not in first  # unknown: left out, never null
+    for step, node in ((1, 2), (2, 3)):
+        r = client.post(f"{base}/agvs/A/progress",
+                        json={"node": node, "step": step, "time": float(step),
+                              "heading": 3.14159})
+        assert r.status_code == 200, r.text
+    client.post(f"{base}/routes", json={"agv_id": "A", "goal": 1, "start_time": 3.0})
+    first = client.get(f"{base}/routes/A/order").json()["nodes"][0]["nodePosition"]
+    assert first["theta"] == 3.14159

@@ -78,7 +78,8 @@ class FakePort:
     def get_route(self, vehicle: Vehicle) -> dict[str, Any] | None:
         return {"reported": 0, "steps": [{"atime": T0}]}
 
-    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int) -> bool:
+    def report_progress(self, vehicle: Vehicle, node: str, time: float, step: int,
+                        heading: float | None = None) -> bool:
         self.calls.append(("progress", node, step, time))
         return True
 

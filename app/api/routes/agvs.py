@@ -136,7 +136,8 @@ def report_progress(agv_id: AgvIdPath, body: ProgressCreate,
         assert body.time is not None  # ProgressCreate asks for one of them
         return _report_public(fleet, fleet.report_time(agv_id, body.time), None)
     node = resolve_node(fleet, body.node)
-    return _report_public(fleet, fleet.report(agv_id, node, body.time, body.step), node)
+    return _report_public(fleet, fleet.report(agv_id, node, body.time, body.step,
+                                              heading=body.heading), node)
 
 
 @router.post(

@@ -173,6 +173,11 @@ def _order(fleet: Fleet, route: Route, update: int, first: int, released_until: 
                                             mapId=fleet.map_id))
         for k, st in enumerate(steps) if k >= first
     ]
+    if first == 0 and route.agv_id in fleet.links:
+        # A VDA 5050 vehicle refuses an order whose first theta is not its own: the
+        # heading it last reported, else none (the route's may be the one it leaves with).
+        position = nodes[0].nodePosition
+        position.theta = fleet.reported_heading.get(route.agv_id)
     edges = []
     for k in range(first, len(steps) - 1):
         tail, head = steps[k].node, steps[k + 1].node
@@ -194,6 +199,8 @@ def _order(fleet: Fleet, route: Route, update: int, first: int, released_until: 
     "/{agv_id}/order",
     operation_id="get_route_order",
     response_model=OrderPublic,
+    # A node whose heading is unknown carries no theta: the 2.0 schema wants a number.
+    response_model_exclude_none=True,
     response_description="The VDA 5050 order (update 0), or update N + 1 with `after_update`.",
     summary="Read an AGV's route as a VDA 5050 order",
     description="The AGV's route as the VDA 5050 2.x order first sent for it: "
