@@ -76,6 +76,9 @@ class Bridge:
         #: is empty, so a burst of events costs one request per vehicle, not one each.
         self.dirty: set[tuple[str, str | None]] = set()
         self.dirty_since = 0.0
+        #: Every vehicle's last connection state, bound or not: the retained message comes
+        #: once, maybe before the binding does.
+        self.connections: dict[tuple[str, str], str] = {}
         self.stopping = threading.Event()
         self._headers: dict[tuple[str, str, str], int] = {}
         # Header ids go on from the start time, so a restarted bridge's ids are later ones.
@@ -236,9 +239,6 @@ class Bridge:
         found = msg.parse_topic(name, self.config.interface_name)
         if found is None:
             return
-        vehicle = self.vehicles.get(found[:2])
-        if vehicle is None:
-            return  # not bound (yet): the next rescan may bind it
         try:
             body = json.loads(payload)
         except ValueError:
@@ -246,6 +246,11 @@ class Bridge:
             return
         if not isinstance(body, dict):
             return
+        if found[2] == "connection" and isinstance(body.get("connectionState"), str):
+            self.connections[found[:2]] = body["connectionState"]
+        vehicle = self.vehicles.get(found[:2])
+        if vehicle is None:
+            return  # not bound (yet): the next rescan may bind it
         if found[2] == "state":
             vehicle.on_state(self, body, received)
         elif found[2] == "connection" and isinstance(body.get("connectionState"), str):
@@ -273,6 +278,8 @@ class Bridge:
                                   waiting_until=time.time() + FIRST_STATE_WAIT)
                 self.vehicles[key] = vehicle
                 log.info("%s on map %s is vehicle %s/%s", agv_id, map_id, *key)
+                if key in self.connections:
+                    vehicle.on_connection(self, self.connections[key])
                 vehicle.request_state(self)  # nothing is sent before we know what it has
                 new.append(vehicle)
             if map_id not in self.streams or not self.streams[map_id].is_alive():

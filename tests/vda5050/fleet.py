@@ -42,6 +42,8 @@ class Floor:
     #: AGVs whose virtual vehicle runs in a process of its own (a test may kill it alone).
     solo: tuple[str, ...] = ()
     solo_agvs: dict[str, VirtualAgvs] = field(default_factory=dict)
+    #: AGVs put on the map but not bound yet (a test binds them while the bridge runs).
+    unbound: tuple[str, ...] = ()
     broker: Broker = field(init=False)
     service: ServiceProcess = field(init=False)
     api: AgvClient = field(init=False)
@@ -72,8 +74,8 @@ class Floor:
         vehicles = []
         for agv, node in self.starts.items():
             self.api.set_agv_idle(self.map_id, agv, node)
-            self.api.update_agv(self.map_id, agv,
-                                vda5050={"manufacturer": MAKER, "serial_number": agv})
+            if agv not in self.unbound:
+                self.bind(agv)
             x, y = self.nodes[node]
             vehicles.append({"manufacturer": MAKER, "serialNumber": agv, "mapId": self.map_id,
                              "x": x, "y": y, "theta": 0.0, "lastNodeId": str(node),
@@ -89,6 +91,10 @@ class Floor:
         self.agvs.start()
         self.bridge = BridgeProcess(url, self.broker)
         self.bridge.start()
+
+    def bind(self, agv: str) -> None:
+        self.api.update_agv(self.map_id, agv,
+                            vda5050={"manufacturer": MAKER, "serial_number": agv})
 
     def stop(self) -> None:
         for own in self.solo_agvs.values():
