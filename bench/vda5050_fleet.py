@@ -8,9 +8,10 @@ serve`, doing random errands on a confirmed grid for a given time.
 Measures: errands done; the minimum distance between two vehicles' reported positions
 (states and visualization, every 0.1 s); the time from a release in the service (its
 `route.advanced` event, as a client of the event stream receives it) to the vehicle's
-state that shows the released node in its order (p50/p99); and how often a vehicle stood
-at the end of its base (not driving, only unreleased nodes left) while the service had
-already released more to it — an update it was due and did not have yet.
+state that shows the released node in its order (p50/p99), and the part of it up to the
+bridge's order update on the broker; and how often a vehicle stood at the end of its base
+(not driving, only unreleased nodes left) while the service had already released more to
+it — an update it was due and did not have yet.
 Needs mosquitto and `npm ci` in tests/vda5050/agvs (make test does it).
 """
 
@@ -71,17 +72,34 @@ def shows(state: dict[str, Any], order: str, step: int) -> bool:
                for n in state.get("nodeStates") or [])
 
 
-def analyse(releases: Releases, states: list[tuple[float, str, dict[str, Any]]]
-            ) -> dict[str, Any]:
+def first_after(items: list[tuple[float, dict[str, Any]]], at: float, test: Any
+                ) -> float | None:
+    return next((t - at for t, body in items if t >= at and test(body)), None)
+
+
+def releases_step(message: dict[str, Any], order: str, step: int) -> bool:
+    """An order message that releases the step in that order."""
+    return message.get("orderId") == order and any(
+        n["sequenceId"] == 2 * step and n["released"] for n in message["nodes"])
+
+
+def analyse(releases: Releases, states: list[tuple[float, str, dict[str, Any]]],
+            orders: list[tuple[float, str, dict[str, Any]]]) -> dict[str, Any]:
     by_agv: dict[str, list[tuple[float, dict[str, Any]]]] = {}
     for at, serial, body in states:
         by_agv.setdefault(serial, []).append((at, body))
-    latencies = []
+    sent: dict[str, list[tuple[float, dict[str, Any]]]] = {}
+    for at, serial, body in orders:
+        sent.setdefault(serial, []).append((at, body))
+    latencies, to_publish = [], []
     for at, agv, order, step in releases.advanced:
-        for t, body in by_agv.get(agv, []):
-            if t >= at and shows(body, order, step):
-                latencies.append(t - at)
-                break
+        found = first_after(by_agv.get(agv, []), at, lambda b, o=order, k=step: shows(b, o, k))
+        if found is not None:
+            latencies.append(found)
+        published = first_after(sent.get(agv, []), at,
+                                lambda m, o=order, k=step: releases_step(m, o, k))
+        if published is not None:
+            to_publish.append(published)
     # Stood at the end of its base while the service had released more: per (order,
     # node) once.
     due: set[tuple[str, int]] = set()
@@ -102,12 +120,17 @@ def analyse(releases: Releases, states: list[tuple[float, str, dict[str, Any]]]
         del serial
     lat = sorted(latencies)
 
-    def pct(q: float) -> float | None:
-        return lat[min(len(lat) - 1, int(q * len(lat)))] if lat else None
+    def pct(values: list[float], q: float) -> float | None:
+        ordered = sorted(values)
+        return ordered[min(len(ordered) - 1, int(q * len(ordered)))] if ordered else None
 
     return {"releases": len(releases.advanced), "measured": len(lat),
-            "release_to_vehicle_p50_s": pct(0.5), "release_to_vehicle_p99_s": pct(0.99),
+            "release_to_vehicle_p50_s": pct(lat, 0.5),
+            "release_to_vehicle_p99_s": pct(lat, 0.99),
             "release_to_vehicle_mean_s": statistics.fmean(lat) if lat else None,
+            # The part up to the bridge's order update on the broker (service + bridge).
+            "release_to_publish_p50_s": pct(to_publish, 0.5),
+            "release_to_publish_p99_s": pct(to_publish, 0.99),
             "base_end_stops": len(stops), "base_end_stops_update_due": len(due)}
 
 
@@ -154,13 +177,14 @@ def main() -> None:
             time.sleep(0.1)
         elapsed = time.monotonic() - began
         with floor.observer.lock:
-            states = [(t, s, b) for t, s, b in floor.observer.timed_states]
+            states = list(floor.observer.timed_states)
+            orders = list(floor.observer.timed_orders)
         with releases.lock:
             result = {"agvs": args.agvs, "grid": f"{args.size}x{args.size}",
                       "seconds": round(elapsed, 1), "errands_done": done,
                       "errands_refused": refused,
                       "min_separation_m": floor.observer.min_separation(),
-                      **analyse(releases, states)}
+                      **analyse(releases, states, orders)}
     finally:
         releases.stop.set()
         floor.stop()

@@ -189,6 +189,8 @@ class Observer:
     positions: list[tuple[float, str, float, float]] = field(default_factory=list)
     #: (topic, message) of every order and instant action published.
     published: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    #: (receive time, serial number, order) of every order the bridge published.
+    timed_orders: list[tuple[float, str, dict[str, Any]]] = field(default_factory=list)
     #: (receive time, serial number, state) of every state.
     timed_states: list[tuple[float, str, dict[str, Any]]] = field(default_factory=list)
     #: (topic kind, message) of every message on a vehicle topic, for the schemas.
@@ -223,6 +225,8 @@ class Observer:
                 self.timed_states.append((now, serial, body))
             if kind in ("order", "instantActions"):
                 self.published.append((message.topic, body))
+            if kind == "order":
+                self.timed_orders.append((now, serial, body))
             position = body.get("agvPosition") if isinstance(body, dict) else None
             if kind in ("state", "visualization") and isinstance(position, dict):
                 self.positions.append((now, serial, float(position["x"]),
