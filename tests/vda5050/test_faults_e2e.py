@@ -110,16 +110,20 @@ def test_a_paused_vehicle_holds_the_one_behind_until_it_drives_again(corridor: F
     _wait(lambda: (floor.observer.last_state("L") or {}).get("lastNodeId") == str(cnode(1, 2)),
           20, "the leader did not reach the corridor", floor)
     floor.observer.instant(MAKER, "L", "startPause")
+    _wait(lambda: (floor.observer.last_state("L") or {}).get("paused") is True, 10,
+          "the leader did not pause", floor)
+    stopped = int((floor.observer.last_state("L") or {})["lastNodeId"])  # (1,2) or (1,3)
     _wait(lambda: floor.api.get_route(floor.map_id, "F").blocked is not None, 10,
           "the follower's route did not get blocked by the breakdown", floor)
-    paused_at = time.time()
     time.sleep(3.0)
     leader = floor.observer.last_state("L") or {}
-    assert leader.get("paused") is True and leader.get("lastNodeId") == str(cnode(1, 2))
-    # The follower stood behind it the whole time: never past the leader's node.
+    assert leader.get("paused") is True and leader.get("lastNodeId") == str(stopped)
+    # The follower stood behind it the whole time: never at the leader's node or past it.
     follower = floor.api.get_route(floor.map_id, "F")
     reached = follower.steps[follower.reported].node
-    assert reached not in (cnode(1, 2), cnode(1, 3), cnode(1, 4)), (reached, paused_at)
+    assert isinstance(reached, int)
+    column = (reached - 1) % CORRIDOR_COLS
+    assert column < (stopped - 1) % CORRIDOR_COLS, (reached, stopped)
     floor.observer.instant(MAKER, "L", "stopPause")
     floor.wait_done(["L", "F"], 30)
     _check(floor)
