@@ -60,6 +60,10 @@ def test_connection_and_last_error_are_the_bridges(client: TestClient) -> None:
     assert r.json()["last_error"] == "validationError: too far"
     assert_problem(client.patch(f"{base}/agvs/A", json={"connection": "GONE"}), 422,
                    "validation-error")
+    fleet = client.app.state.agv.registry.get("hall")  # type: ignore[attr-defined]
+    events, _ = fleet.events.export()
+    assert [e.data for e in events if e.type == "agv.connection"] == [
+        {"agv_id": "A", "connection": "CONNECTIONBROKEN"}]
     metrics = client.get("/metrics").text
     assert 'agv_vda5050_order_rejections_total{map="hall"} 1.0' in metrics
     # Absent fields stay as they are; null clears the error.
