@@ -141,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     vda = sub.add_parser("vda5050", help="run the VDA 5050 master-control bridge (MQTT)")
     vda.add_argument("--api", required=True,
                      help="the service's base URL, e.g. http://127.0.0.1:8000 (several, "
-                     "comma-separated: the first is used)")
+                     "comma-separated: the next is used when one cannot be reached)")
     vda.add_argument("--broker", required=True, help="the MQTT broker, mqtt://HOST:PORT")
     vda.add_argument("--interface-name", default="uagv",
                      help="VDA 5050 interface name, the topics' first level (default uagv)")

@@ -68,7 +68,11 @@ class Bridge:
 
     def __init__(self, config: BridgeConfig) -> None:
         self.config = config
-        self.api = AgvClient(config.api.split(",")[0], api_key=config.api_key, timeout=10.0)
+        #: The service's base URLs (several where several instances run): the bridge uses
+        #: one and moves on to the next when it cannot reach it.
+        self.urls = [u.strip() for u in config.api.split(",") if u.strip()]
+        self.url_index = 0
+        self.api = AgvClient(self.urls[0], api_key=config.api_key, timeout=10.0)
         self.inbox: queue.Queue[tuple[Any, ...]] = queue.Queue()
         self.vehicles: dict[tuple[str, str], Vehicle] = {}  # (manufacturer, serial)
         self.streams: dict[str, threading.Thread] = {}
@@ -209,8 +213,21 @@ class Bridge:
         """The service or the broker away must not end the bridge: log and go on."""
         try:
             work(*args)
+        except httpx.TransportError as exc:
+            self._next_url(exc)
         except (httpx.HTTPError, ApiError) as exc:
             log.warning("service unavailable (%s): will try again", exc)
+
+    def _next_url(self, exc: Exception) -> None:
+        """The service could not be reached: the next base URL, if there are several."""
+        if len(self.urls) == 1:
+            log.warning("service %s unreachable (%s): will try again", self.urls[0], exc)
+            return
+        self.url_index = (self.url_index + 1) % len(self.urls)
+        log.warning("service unreachable (%s): trying %s", exc, self.urls[self.url_index])
+        self.api.close()
+        self.api = AgvClient(self.urls[self.url_index], api_key=self.config.api_key,
+                             timeout=10.0)
 
     def _handle(self, item: tuple[Any, ...]) -> None:
         if item[0] == "mqtt":
@@ -304,8 +321,9 @@ class Bridge:
         """One map's events, as queue items naming the AGV whose order may have changed.
         Its own client: a stream holds its connection for as long as it runs."""
         last: int | None = None
-        with AgvClient(self.config.api.split(",")[0], api_key=self.config.api_key) as api:
-            while not self.stopping.is_set():
+        while not self.stopping.is_set():
+            # The base URL the bridge uses now (it moves on when one cannot be reached).
+            with AgvClient(self.urls[self.url_index], api_key=self.config.api_key) as api:
                 try:
                     for event in api.stream_events(map_id, last, timeout=30.0):
                         last = event.id if event.id is not None else last

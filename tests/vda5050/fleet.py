@@ -44,6 +44,8 @@ class Floor:
     solo_agvs: dict[str, VirtualAgvs] = field(default_factory=dict)
     #: AGVs put on the map but not bound yet (a test binds them while the bridge runs).
     unbound: tuple[str, ...] = ()
+    #: Give the bridge an unreachable base URL before the service's (`--api A,B`).
+    dead_url_first: bool = False
     broker: Broker = field(init=False)
     service: ServiceProcess = field(init=False)
     api: AgvClient = field(init=False)
@@ -89,7 +91,8 @@ class Floor:
         self.agvs = VirtualAgvs(self.broker, [v for v in vehicles
                                               if v["serialNumber"] not in self.solo])
         self.agvs.start()
-        self.bridge = BridgeProcess(url, self.broker)
+        api = f"http://127.0.0.1:{free_port()},{url}" if self.dead_url_first else url
+        self.bridge = BridgeProcess(api, self.broker)
         self.bridge.start()
 
     def bind(self, agv: str) -> None:

@@ -43,12 +43,14 @@ CORRIDOR_WALL = [cnode(r, c) for r in (0, 2) for c in range(1, CORRIDOR_COLS - 1
 
 @contextlib.contextmanager
 def _floor(spec: dict[str, object], starts: dict[str, int], spread: float = 0.3,
-           solo: tuple[str, ...] = (), unbound: tuple[str, ...] = ()) -> Iterator[Floor]:
+           solo: tuple[str, ...] = (), unbound: tuple[str, ...] = (),
+           dead_url_first: bool = False) -> Iterator[Floor]:
     missing = "mosquitto is not installed (apt-get install mosquitto; .ci/run does)" \
         if mosquitto_path() is None else npm_ready()
     if missing:
         pytest.skip(missing)
-    floor = Floor(spec, starts, spread, solo, unbound=unbound)
+    floor = Floor(spec, starts, spread, solo, unbound=unbound,
+                  dead_url_first=dead_url_first)
     try:
         floor.start()
         yield floor
@@ -66,9 +68,11 @@ def corridor() -> Iterator[Floor]:
 
 @pytest.fixture
 def corridor_unbound() -> Iterator[Floor]:
-    """One vehicle, N, whose AGV is bound only once the bridge runs."""
+    """One vehicle, N, whose AGV is bound only once the bridge runs; the bridge's first
+    base URL leads nowhere (it moves on to the next)."""
     spec = grid_spec("corridor", 3, CORRIDOR_COLS, CORRIDOR_WALL)
-    with _floor(spec, {"N": cnode(1, 0)}, spread=0.0, unbound=("N",)) as floor:
+    with _floor(spec, {"N": cnode(1, 0)}, spread=0.0, unbound=("N",),
+                dead_url_first=True) as floor:
         yield floor
 
 
@@ -237,10 +241,12 @@ def test_stop_now_sends_cancel_order_and_keeps_what_was_released(corridor: Floor
     assert floor.api.get_agv(floor.map_id, "L").state == "idle"
 
 
-def test_a_binding_made_while_the_bridge_runs_is_served(corridor_unbound: Floor) -> None:
+def test_a_binding_made_while_the_bridge_runs_is_served_past_a_dead_url(
+        corridor_unbound: Floor) -> None:
     floor = corridor_unbound
     time.sleep(1.0)  # the bridge is up and has looked at the map once
     floor.bind("N")
     floor.errand("N", cnode(0, CORRIDOR_COLS - 1))
     floor.wait_done(["N"], 30)
     assert floor.api.get_agv(floor.map_id, "N").connection == "ONLINE"
+    assert f"trying {floor.service.url}" in floor.bridge.output()
