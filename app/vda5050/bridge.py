@@ -2,12 +2,14 @@
 through the typed client, and its event streams) and VDA 5050 2.0 vehicles on an MQTT
 broker (paho-mqtt).
 
-One thread does all the work (`Bridge.run`): it takes, in order, what the broker's
-network thread and the event-stream threads put on one queue, so a vehicle's state and
-the service's release are never handled at the same time and no lock is needed. Every few
-seconds it also looks again at every map (new maps and bindings are served without a
-restart) and asks for every bound vehicle's next order update — a safety net for an event
-that was missed while the service or a stream was away.
+The main thread (`Bridge.run`) takes what the broker's network thread and the
+event-stream threads put on one queue and hands each item to its vehicle's worker: one
+thread per vehicle does everything for that vehicle, in order (its states, its releases,
+its reports), so a vehicle's state and its release are never handled at the same time and
+a vehicle needs no lock, while one vehicle's requests never wait for another's. Every few
+seconds the main thread also looks again at every map (new maps and bindings are served
+without a restart) and has every bound vehicle ask for its next order update — a safety
+net for an event that was missed while the service or a stream was away.
 """
 
 from __future__ import annotations
@@ -63,6 +65,41 @@ def parse_broker(url: str) -> tuple[str, int]:
     return parts.hostname, parts.port or 1883
 
 
+class _Worker:
+    """One vehicle's thread: runs what is submitted for it, in order. A sync asked for
+    while one is already waiting is the same sync (a burst of releases costs one
+    request)."""
+
+    def __init__(self, bridge: Bridge, vehicle: Vehicle) -> None:
+        self.bridge = bridge
+        self.vehicle = vehicle
+        self.jobs: queue.Queue[tuple[Any, tuple[Any, ...]] | None] = queue.Queue()
+        self.sync_pending = False
+        self.thread = threading.Thread(target=self._run, daemon=True,
+                                       name=f"vehicle-{vehicle.serial}")
+        self.thread.start()
+
+    def submit(self, work: Any, *args: Any) -> None:
+        self.jobs.put((work, args))
+
+    def request_sync(self) -> None:
+        if not self.sync_pending:
+            self.sync_pending = True
+            self.submit(self._sync)
+
+    def _sync(self) -> None:
+        self.sync_pending = False  # a release from now on asks again
+        self.vehicle.sync(self.bridge)
+
+    def _run(self) -> None:
+        while (job := self.jobs.get()) is not None:
+            work, args = job
+            self.bridge._guard(work, *args)
+
+    def close(self) -> None:
+        self.jobs.put(None)
+
+
 class Bridge:
     """Drives every AGV bound to a VDA 5050 vehicle, on every map of the service."""
 
@@ -75,11 +112,10 @@ class Bridge:
         self.api = AgvClient(self.urls[0], api_key=config.api_key, timeout=10.0)
         self.inbox: queue.Queue[tuple[Any, ...]] = queue.Queue()
         self.vehicles: dict[tuple[str, str], Vehicle] = {}  # (manufacturer, serial)
+        self.workers: dict[tuple[str, str], _Worker] = {}
+        self._url_lock = threading.Lock()
+        self._url_moved = 0.0
         self.streams: dict[str, threading.Thread] = {}
-        #: (map, agv or None for all) whose order may have changed: synced once the inbox
-        #: is empty, so a burst of events costs one request per vehicle, not one each.
-        self.dirty: set[tuple[str, str | None]] = set()
-        self.dirty_since = 0.0
         #: Every vehicle's last connection state, bound or not: the retained message comes
         #: once, maybe before the binding does.
         self.connections: dict[tuple[str, str], str] = {}
@@ -198,10 +234,11 @@ class Bridge:
                 except queue.Empty:
                     continue
                 self._guard(self._handle, item)
-                # Not later than 20 ms after the first, should the inbox never run dry.
-                if self.dirty and (self.inbox.empty() or time.time() - self.dirty_since > 0.02):
-                    self._guard(self._sync_dirty)
         finally:
+            for worker in self.workers.values():
+                worker.close()
+            for worker in self.workers.values():
+                worker.thread.join(timeout=5)
             self.mqtt.disconnect()
             self.mqtt.loop_stop()
             self.api.close()
@@ -219,38 +256,39 @@ class Bridge:
             log.warning("service unavailable (%s): will try again", exc)
 
     def _next_url(self, exc: Exception) -> None:
-        """The service could not be reached: the next base URL, if there are several."""
+        """The service could not be reached: the next base URL, if there are several (once
+        a second at most: every worker may find it unreachable at the same moment)."""
         if len(self.urls) == 1:
             log.warning("service %s unreachable (%s): will try again", self.urls[0], exc)
             return
-        self.url_index = (self.url_index + 1) % len(self.urls)
-        log.warning("service unreachable (%s): trying %s", exc, self.urls[self.url_index])
-        self.api.close()
-        self.api = AgvClient(self.urls[self.url_index], api_key=self.config.api_key,
-                             timeout=10.0)
+        with self._url_lock:
+            if time.time() - self._url_moved < 1.0:
+                return
+            self._url_moved = time.time()
+            self.url_index = (self.url_index + 1) % len(self.urls)
+            log.warning("service unreachable (%s): trying %s", exc,
+                        self.urls[self.url_index])
+            # The old client is left to the collector: a worker may be using it now.
+            self.api = AgvClient(self.urls[self.url_index], api_key=self.config.api_key,
+                                 timeout=10.0)
 
     def _handle(self, item: tuple[Any, ...]) -> None:
         if item[0] == "mqtt":
             self._on_vehicle_message(item[1], item[2], item[3])
         elif item[0] == "event":
-            if not self.dirty:
-                self.dirty_since = time.time()
-            self.dirty.add((item[1], item[2]))
+            _, map_id, agv_id = item
+            for key, vehicle in self.vehicles.items():
+                if vehicle.map_id == map_id and agv_id in (None, vehicle.agv_id):
+                    self.workers[key].request_sync()
         elif item[0] == "stop":
             _, map_id, agv_id = item
-            for vehicle in self.vehicles.values():
+            for key, vehicle in self.vehicles.items():
                 if (vehicle.map_id, vehicle.agv_id) == (map_id, agv_id):
-                    vehicle.stop_now(self)
+                    self.workers[key].submit(vehicle.stop_now, self)
         elif item[0] == "connected":
             log.info("connected to the broker: asking every vehicle for its state")
-            for vehicle in self.vehicles.values():
-                vehicle.request_state(self)
-
-    def _sync_dirty(self) -> None:
-        dirty, self.dirty = self.dirty, set()
-        for vehicle in list(self.vehicles.values()):
-            if (vehicle.map_id, vehicle.agv_id) in dirty or (vehicle.map_id, None) in dirty:
-                vehicle.sync(self)
+            for key, vehicle in self.vehicles.items():
+                self.workers[key].submit(vehicle.request_state, self)
 
     def _on_vehicle_message(self, name: str, payload: bytes, received: float) -> None:
         found = msg.parse_topic(name, self.config.interface_name)
@@ -268,10 +306,11 @@ class Bridge:
         vehicle = self.vehicles.get(found[:2])
         if vehicle is None:
             return  # not bound (yet): the next rescan may bind it
+        worker = self.workers[found[:2]]
         if found[2] == "state":
-            vehicle.on_state(self, body, received)
+            worker.submit(vehicle.on_state, self, body, received)
         elif found[2] == "connection" and isinstance(body.get("connectionState"), str):
-            vehicle.on_connection(self, body["connectionState"])
+            worker.submit(vehicle.on_connection, self, body["connectionState"])
 
     def _rescan(self, sync_all: bool) -> None:
         """Every map, every binding: new ones get a vehicle (and an event stream), gone
@@ -288,21 +327,24 @@ class Bridge:
             if bound.get(key) != (vehicle.map_id, vehicle.agv_id):
                 log.info("%s/%s is no longer bound to %s", *key, vehicle.agv_id)
                 del self.vehicles[key]
+                self.workers.pop(key).close()
         new = []
         for key, (map_id, agv_id) in bound.items():
             if key not in self.vehicles:
                 vehicle = Vehicle(map_id, agv_id, *key,
                                   waiting_until=time.time() + FIRST_STATE_WAIT)
                 self.vehicles[key] = vehicle
+                worker = self.workers[key] = _Worker(self, vehicle)
                 log.info("%s on map %s is vehicle %s/%s", agv_id, map_id, *key)
                 if key in self.connections:
-                    vehicle.on_connection(self, self.connections[key])
-                vehicle.request_state(self)  # nothing is sent before we know what it has
-                new.append(vehicle)
+                    worker.submit(vehicle.on_connection, self, self.connections[key])
+                # Nothing is sent before we know what it has.
+                worker.submit(vehicle.request_state, self)
+                new.append(key)
             if map_id not in self.streams or not self.streams[map_id].is_alive():
                 self._follow(map_id)
-        for vehicle in list(self.vehicles.values()) if sync_all else new:
-            vehicle.sync(self)
+        for key in list(self.vehicles) if sync_all else new:
+            self.workers[key].request_sync()
 
     def _heartbeat(self) -> None:
         """The clock of every map with bound vehicles moves by the bridge's own clock
