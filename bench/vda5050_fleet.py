@@ -96,8 +96,10 @@ def analyse(releases: Releases, states: list[tuple[float, str, dict[str, Any]]],
         found = first_after(by_agv.get(agv, []), at, lambda b, o=order, k=step: shows(b, o, k))
         if found is not None:
             latencies.append(found)
-        published = first_after(sent.get(agv, []), at,
-                                lambda m, o=order, k=step: releases_step(m, o, k))
+        # The first message that released the step, whenever it came: the event may reach
+        # this client after the bridge has published already (then the figure is < 0).
+        published = next((t - at for t, m in sent.get(agv, [])
+                          if releases_step(m, order, step)), None)
         if published is not None:
             to_publish.append(published)
     # Stood at the end of its base while the service had released more: per (order,
