@@ -42,6 +42,7 @@ class Checkpointed(Protocol):
     vehicles: dict[str, VehicleProfile]
     movable: set[str]
     links: dict[str, Any]
+    reported_heading: dict[str, float]
     map_time: float
     next_closure: int
     retimings: int
@@ -59,8 +60,9 @@ class Checkpoint:
     closures: dict[str, Closure]
     vehicles: dict[str, VehicleProfile]
     movable: set[str]
-    #: VDA 5050 bindings (vda_link.VdaLink, replaced, never changed).
+    #: VDA 5050 bindings (vda_link.VdaLink, replaced, never changed), reported headings.
     links: dict[str, Any]
+    reported_heading: dict[str, float]
     order_rejections: int
     hold_pending: dict[str, bool]
     closure_pending: dict[str, bool]
@@ -80,7 +82,7 @@ class Checkpoint:
             dict(fleet.idle),  # (an IdleAgv is replaced, never changed)
             {i: c.copy() for i, c in fleet.closures.items()} if fleet.closures else {},
             dict(fleet.vehicles), set(fleet.movable), dict(fleet.links),
-            fleet.order_rejections,
+            dict(fleet.reported_heading), fleet.order_rejections,
             dict(fleet.dispatch.hold_pending), dict(fleet.dispatch.closure_pending),
             fleet.map_time, fleet.next_closure, fleet.retimings, fleet.table.track())
 
@@ -102,6 +104,7 @@ class Checkpoint:
         fleet.movable.clear()
         fleet.movable.update(self.movable)
         _refill(fleet.links, self.links)
+        _refill(fleet.reported_heading, self.reported_heading)
         fleet.order_rejections = self.order_rejections
         _refill(fleet.dispatch.hold_pending, self.hold_pending)
         _refill(fleet.dispatch.closure_pending, self.closure_pending)
