@@ -11,6 +11,7 @@ import math
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -132,11 +133,9 @@ class Broker(_Process):
         super().start()
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline:
-            client = mqtt.Client(CallbackAPIVersion.VERSION2)
-            try:
-                client.connect("127.0.0.1", self.port)
-                client.disconnect()
-                return
+            try:  # a TCP connection is enough to know it listens (and leaves no client)
+                with socket.create_connection(("127.0.0.1", self.port), timeout=1.0):
+                    return
             except OSError:
                 time.sleep(0.05)
         raise RuntimeError(f"mosquitto did not listen: {self.output()[-1000:]}")
@@ -263,5 +262,9 @@ class Observer:
         return best
 
     def close(self) -> None:
-        self.client.loop_stop()
+        # Disconnect first: the network thread closes the socket when it sends it.
         self.client.disconnect()
+        self.client.loop_stop()
+        sock = self.client.socket()
+        if sock is not None:
+            sock.close()

@@ -176,7 +176,8 @@ def test_bridge_killed_and_broker_gone_for_3_s(grid: Floor) -> None:
         time.sleep(3.0)
         floor.bridge.stop(kill=True)  # a crash: no clean disconnect
         time.sleep(1.0)
-        floor.bridge = BridgeProcess(floor.api.http.base_url.__str__(), floor.broker)
+        floor.bridge.close()
+        floor.bridge = BridgeProcess(str(floor.api.http.base_url), floor.broker)
         floor.bridge.start()
         time.sleep(5.0)
         floor.broker.stop()
