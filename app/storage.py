@@ -1,4 +1,5 @@
-"""The service's state on disk: an embedded SQLite file (WAL, synchronous=FULL).
+"""The service's state on disk: an embedded SQLite file (WAL, synchronous=FULL), or a
+PostgreSQL database (app/pg_store.py, AGV_STATE_URL) that several instances share.
 
 Memory stays the working store; planning never reads the file. The file holds, per map,
 its last snapshot (the fleet's state, pickled, with the sequence number of the last
@@ -13,10 +14,16 @@ On start the file is first opened read-only and read whole (integrity check, sna
 operations): a file that is not ours, damaged or of another snapshot format stops the
 service with `StateUnreadable`, and nothing is ever written to it then.
 
+`JournalStore` is what both stores share: the count of operations since each map's
+snapshot, when to take a new one, and the latch that refuses every change after a failed
+write; a store adds only its own statements.
+
     StorageError
-    ├── StateUnreadable   the file cannot be read back: the service does not start
+    ├── StateUnreadable   the state cannot be read back (or, PostgreSQL, reached, or its
+    │                     schema is newer than this code): the service does not start
     └── StoreFailed       a write failed: the change was not answered as done, and no
-                          later change is accepted until the service restarts
+        │                 later change is accepted until the service restarts
+        └── NotLeader     (PostgreSQL) this instance does not hold the leader's lease
 """
 
 from __future__ import annotations
@@ -26,7 +33,8 @@ import pickle
 import sqlite3
 import threading
 import time
-from collections.abc import Callable
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable
 from contextvars import ContextVar
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +44,9 @@ from app.core.journal import SNAPSHOT_FORMAT, FleetState
 
 __all__ = [
     "REQUEST_KEY",
+    "JournalStore",
     "MapRecord",
+    "NotLeader",
     "SqliteStore",
     "StateUnreadable",
     "StorageError",
@@ -94,40 +104,189 @@ class StorageError(Exception):
 
 
 class StateUnreadable(StorageError):
-    def __init__(self, path: str, reason: str) -> None:
-        super().__init__(
+    def __init__(self, path: str, reason: str, message: str | None = None) -> None:
+        super().__init__(message or (
             f"the state file {path} cannot be read back ({reason}); the service does not "
             "start and leaves the file as it is: restore it from a backup, move it away to "
-            "start empty, or point AGV_STATE_PATH elsewhere")
+            "start empty, or point AGV_STATE_PATH elsewhere"))
 
 
 class StoreFailed(StorageError):
     pass
 
 
+class NotLeader(StoreFailed):
+    """A write on an instance that is not (or no longer) the leader: nothing was written."""
+
+
 @dataclass
 class MapRecord:
-    """What the file holds for one map: its snapshot (None: none yet) and the operations
-    after it, oldest first. The first operation of a map never snapshotted is its
-    `map.add`."""
+    """What the store holds for one map: its snapshot (None: none yet) and the operations
+    after it, oldest first, with the sequence number of the last one (`seq`). The first
+    operation of a map never snapshotted is its `map.add`."""
 
     map_id: str
     snapshot: FleetState | None
     ops: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
+    seq: int = 0
 
 
-class SqliteStore:
-    """The journal of every fleet (`record`), and the maps read back at start (`load`)."""
+def assemble(where: str, snapshots: Iterable[tuple[str, int, int, bytes]],
+             ops: Iterable[tuple[int, str, str, str]], order: list[str]) -> list[MapRecord]:
+    """Maps from a store's rows: snapshots (map, seq, format, state), operations (seq, map,
+    op, JSON args) in sequence order, and the map ids in the order they were added.
+    Raises StateUnreadable where the rows do not make a state this code can rebuild."""
+    records: dict[str, MapRecord] = {}
+    since: dict[str, int] = {}
+    for map_id, seq, fmt, blob in snapshots:
+        if fmt != SNAPSHOT_FORMAT:
+            raise StateUnreadable(where, f"map {map_id!r} was saved in snapshot format "
+                                  f"{fmt}, this version reads {SNAPSHOT_FORMAT}")
+        records[map_id] = MapRecord(map_id, pickle.loads(blob), seq=seq)
+        since[map_id] = seq
+    for seq, map_id, op, args in ops:
+        if seq <= since.get(map_id, 0):
+            continue  # already in the snapshot
+        record = records.setdefault(map_id, MapRecord(map_id, None))
+        record.ops.append((op, json.loads(args)))
+        record.seq = seq
+    rank = {m: i for i, m in enumerate(order)}
+    if set(rank) != set(records):
+        raise StateUnreadable(where, "its list of maps does not match its rows")
+    for record in records.values():
+        if record.snapshot is None and (not record.ops or record.ops[0][0] != "map.add"):
+            raise StateUnreadable(where, f"map {record.map_id!r} has neither a snapshot "
+                                  "nor its registration")
+    return sorted(records.values(), key=lambda r: rank[r.map_id])
 
-    def __init__(self, path: str | Path, compact_every: int = 5000) -> None:
-        self.path = str(path)
+
+class JournalStore(ABC):
+    """The journal of every fleet (`record`), the maps read back at start (`load`), and
+    the answers kept under idempotency keys: what SQLite and PostgreSQL share. A store
+    supplies its statements (`_append`, `_snapshot`, `_delete_map`, `answer`, `_keep`)
+    and its error type; every write goes through `_write`, which latches the first
+    failure: memory already holds the change that failed, so nothing later may be
+    recorded on top of it until the service has read the state back."""
+
+    #: The database errors of this store (a failure of one of them latches the store).
+    errors: tuple[type[BaseException], ...] = ()
+    #: What the store is, for messages ("the state file x.sqlite").
+    name = "the state store"
+
+    def __init__(self, compact_every: int) -> None:
         self.compact_every = compact_every
         self._lock = threading.Lock()
         self._failed: str | None = None
         #: Operations recorded per map since its snapshot, and how to take a new one.
         self._pending: dict[str, int] = {}
         self._capture: dict[str, Callable[[], FleetState]] = {}
-        self._loaded = self._read() if Path(self.path).exists() else []
+        self._loaded: list[MapRecord] = []
+
+    def _loaded_from(self, records: list[MapRecord]) -> None:
+        self._loaded = records
+        for record in records:
+            self._pending[record.map_id] = len(record.ops)
+
+    def load(self) -> list[MapRecord]:
+        """Every map, in the order they were first recorded (handed over once: the store
+        keeps no copy of the state it read)."""
+        loaded, self._loaded = self._loaded, []
+        return loaded
+
+    # -- journal ----------------------------------------------------------------------------
+    def attach(self, map_id: str, capture: Callable[[], FleetState]) -> None:
+        """How to snapshot a map (its fleet's `capture`) when its operations pile up."""
+        with self._lock:
+            self._capture[map_id] = capture
+            self._pending.setdefault(map_id, 0)
+
+    def record(self, map_id: str, op: str, args: dict[str, Any]) -> None:
+        """Commit one operation (called under the map's lock, so in the map's order), with
+        the idempotency key of the request that made it (REQUEST_KEY)."""
+        text = json.dumps(args, separators=(",", ":"))
+        request = REQUEST_KEY.get()
+        with self._lock:
+            self._write(lambda: self._append(map_id, op, text, request))
+            self._pending[map_id] = self._pending.get(map_id, 0) + 1
+            due = self._pending[map_id] >= self.compact_every
+            capture = self._capture.get(map_id)
+        if due and capture is not None:
+            self.compact(map_id, capture)
+
+    def compact(self, map_id: str, capture: Callable[[], FleetState]) -> None:
+        """Replace the map's operations by a snapshot of its state. The caller holds the
+        map's lock (or nobody changes the map): no operation of it comes in between."""
+        blob = pickle.dumps(capture(), protocol=pickle.HIGHEST_PROTOCOL)
+        with self._lock:
+            self._write(lambda: self._snapshot(map_id, blob))
+            self._pending[map_id] = 0
+
+    def forget(self, map_id: str) -> None:
+        """The map was removed: its rows go (one transaction)."""
+        with self._lock:
+            self._write(lambda: self._delete_map(map_id))
+            self._pending.pop(map_id, None)
+            self._capture.pop(map_id, None)
+
+    def keep_answer(self, key: str, answer: StoredAnswer, older_than: float) -> None:
+        """Store a request's answer, and forget answers created before `older_than`."""
+        with self._lock:
+            self._write(lambda: self._keep(key, answer, older_than))
+
+    @abstractmethod
+    def answer(self, key: str) -> StoredAnswer | None: ...
+
+    @abstractmethod
+    def _append(self, map_id: str, op: str, args: str,
+                request: tuple[str, str] | None) -> None:
+        """One transaction: the operation, the request's key (kept with status None, so
+        a retry never does it again), and for `map.add` the map's place in the order."""
+
+    @abstractmethod
+    def _snapshot(self, map_id: str, blob: bytes) -> None:
+        """One transaction: the snapshot at the map's last operation, and the operations
+        it holds deleted."""
+
+    @abstractmethod
+    def _delete_map(self, map_id: str) -> None: ...
+
+    @abstractmethod
+    def _keep(self, key: str, answer: StoredAnswer, older_than: float) -> None: ...
+
+    def _write(self, write: Callable[[], object]) -> None:
+        if self._failed is not None:
+            raise StoreFailed(f"{self.name} stopped taking changes ({self._failed}): "
+                              "restart the service")
+        try:
+            write()
+        except NotLeader:
+            raise  # nothing was written, and memory is the journal's (see pg_store)
+        except self.errors as exc:
+            self._failed = f"{type(exc).__name__}: {exc}"
+            raise StoreFailed(f"the change could not be saved ({self._failed}) and is not "
+                              "answered as done; restart the service") from exc
+
+    def close(self) -> None:
+        """Close the store; a later change fails (StoreFailed), as after a write error."""
+        with self._lock:
+            if self._failed is None:
+                self._failed = "the service is stopping"
+            self._close()
+
+    @abstractmethod
+    def _close(self) -> None: ...
+
+
+class SqliteStore(JournalStore):
+    """The state in one SQLite file (WAL, synchronous=FULL): the single-machine store."""
+
+    errors = (sqlite3.Error,)
+
+    def __init__(self, path: str | Path, compact_every: int = 5000) -> None:
+        super().__init__(compact_every)
+        self.path = str(path)
+        self.name = f"the state file {self.path}"
+        self._loaded_from(self._read() if Path(self.path).exists() else [])
         Path(self.path).parent.mkdir(parents=True, exist_ok=True)
         self._db = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
         self._db.execute("PRAGMA journal_mode=WAL")
@@ -135,16 +294,8 @@ class SqliteStore:
         self._db.executescript(_SCHEMA)
         self._db.execute("INSERT OR IGNORE INTO meta VALUES ('application', ?)",
                          (_APPLICATION,))
-        for record in self._loaded:
-            self._pending[record.map_id] = len(record.ops)
 
     # -- start ------------------------------------------------------------------------------
-    def load(self) -> list[MapRecord]:
-        """Every map in the file, in the order they were first recorded (handed over once:
-        the store keeps no copy of the state it read)."""
-        loaded, self._loaded = self._loaded, []
-        return loaded
-
     def _read(self) -> list[MapRecord]:
         try:
             db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True)
@@ -159,32 +310,10 @@ class SqliteStore:
                 return []  # an empty database (e.g. created and never written)
             if not {"meta", "maps", "ops", "snapshots"} <= tables:
                 raise StateUnreadable(self.path, "not an agv-planner state file")
-            records: dict[str, MapRecord] = {}
-            snapshots = db.execute("SELECT map_id, seq, format, state FROM snapshots")
-            since: dict[str, int] = {}
-            for map_id, seq, fmt, blob in snapshots:
-                if fmt != SNAPSHOT_FORMAT:
-                    raise StateUnreadable(self.path, f"map {map_id!r} was saved in snapshot "
-                                          f"format {fmt}, this version reads "
-                                          f"{SNAPSHOT_FORMAT}")
-                records[map_id] = MapRecord(map_id, pickle.loads(blob))
-                since[map_id] = seq
-            for seq, map_id, op, args in db.execute(
-                    "SELECT seq, map_id, op, args FROM ops ORDER BY seq"):
-                if seq <= since.get(map_id, 0):
-                    continue  # already in the snapshot
-                record = records.setdefault(map_id, MapRecord(map_id, None))
-                record.ops.append((op, json.loads(args)))
-            order = {m: i for i, (m,) in enumerate(
-                db.execute("SELECT map_id FROM maps ORDER BY added"))}
-            if set(order) != set(records):
-                raise StateUnreadable(self.path, "its list of maps does not match its rows")
-            for record in records.values():
-                if record.snapshot is None and (not record.ops
-                                                or record.ops[0][0] != "map.add"):
-                    raise StateUnreadable(self.path, f"map {record.map_id!r} has neither a "
-                                          "snapshot nor its registration")
-            return sorted(records.values(), key=lambda r: order[r.map_id])
+            return assemble(
+                self.path, db.execute("SELECT map_id, seq, format, state FROM snapshots"),
+                db.execute("SELECT seq, map_id, op, args FROM ops ORDER BY seq"),
+                [m for (m,) in db.execute("SELECT map_id FROM maps ORDER BY added")])
         except StateUnreadable:
             raise
         except Exception as exc:  # sqlite3.DatabaseError, a bad pickle or JSON, ...
@@ -192,61 +321,35 @@ class SqliteStore:
         finally:
             db.close()
 
-    # -- journal ----------------------------------------------------------------------------
-    def attach(self, map_id: str, capture: Callable[[], FleetState]) -> None:
-        """How to snapshot a map (its fleet's `capture`) when its operations pile up."""
-        with self._lock:
-            self._capture[map_id] = capture
-            self._pending.setdefault(map_id, 0)
-
-    def record(self, map_id: str, op: str, args: dict[str, Any]) -> None:
-        """Commit one operation (called under the map's lock, so in the map's order)."""
-        text = json.dumps(args, separators=(",", ":"))
-        request = REQUEST_KEY.get()
-
+    # -- statements -------------------------------------------------------------------------
+    def _append(self, map_id: str, op: str, args: str,
+                request: tuple[str, str] | None) -> None:
         def write() -> None:
             cur = self._db.execute("INSERT INTO ops (map_id, op, args) VALUES (?, ?, ?)",
-                                   (map_id, op, text))
+                                   (map_id, op, args))
             if request is not None:
                 self._db.execute("INSERT OR IGNORE INTO idempotency (key, body_hash, created) "
                                  "VALUES (?, ?, ?)", (*request, time.time()))
             if op == "map.add":  # the maps are restored in the order they came
                 self._db.execute("INSERT INTO maps VALUES (?, ?)", (map_id, cur.lastrowid))
+        self._transaction(write)
 
-        with self._lock:
-            self._transaction(write)
-            self._pending[map_id] = self._pending.get(map_id, 0) + 1
-            due = self._pending[map_id] >= self.compact_every
-            capture = self._capture.get(map_id)
-        if due and capture is not None:
-            self.compact(map_id, capture)
+    def _snapshot(self, map_id: str, blob: bytes) -> None:
+        def write() -> None:
+            row = self._db.execute("SELECT MAX(seq) FROM ops WHERE map_id = ?",
+                                   (map_id,)).fetchone()
+            seq = row[0] or 0
+            self._db.execute("INSERT OR REPLACE INTO snapshots VALUES (?, ?, ?, ?)",
+                             (map_id, seq, SNAPSHOT_FORMAT, blob))
+            self._db.execute("DELETE FROM ops WHERE map_id = ? AND seq <= ?", (map_id, seq))
+        self._transaction(write)
 
-    def compact(self, map_id: str, capture: Callable[[], FleetState]) -> None:
-        """Replace the map's operations by a snapshot of its state. The caller holds the
-        map's lock (or nobody changes the map): no operation of it comes in between."""
-        blob = pickle.dumps(capture(), protocol=pickle.HIGHEST_PROTOCOL)
-        with self._lock:
-            def write() -> None:
-                row = self._db.execute("SELECT MAX(seq) FROM ops WHERE map_id = ?",
-                                       (map_id,)).fetchone()
-                seq = row[0] or 0
-                self._db.execute("INSERT OR REPLACE INTO snapshots VALUES (?, ?, ?, ?)",
-                                 (map_id, seq, SNAPSHOT_FORMAT, blob))
-                self._db.execute("DELETE FROM ops WHERE map_id = ? AND seq <= ?", (map_id, seq))
-            self._transaction(write)
-            self._pending[map_id] = 0
+    def _delete_map(self, map_id: str) -> None:
+        def write() -> None:
+            for table in ("ops", "snapshots", "maps"):
+                self._db.execute(f"DELETE FROM {table} WHERE map_id = ?", (map_id,))
+        self._transaction(write)
 
-    def forget(self, map_id: str) -> None:
-        """The map was removed: its rows go (one transaction)."""
-        with self._lock:
-            def write() -> None:
-                for table in ("ops", "snapshots", "maps"):
-                    self._db.execute(f"DELETE FROM {table} WHERE map_id = ?", (map_id,))
-            self._transaction(write)
-            self._pending.pop(map_id, None)
-            self._capture.pop(map_id, None)
-
-    # -- idempotency keys -----------------------------------------------------------------
     def answer(self, key: str) -> StoredAnswer | None:
         with self._lock:
             row = self._db.execute("SELECT body_hash, created, status, headers, body FROM "
@@ -256,42 +359,23 @@ class SqliteStore:
         return StoredAnswer(row[0], row[1], row[2], json.loads(row[3] or "{}"),
                             bytes(row[4] or b""))
 
-    def keep_answer(self, key: str, answer: StoredAnswer, older_than: float) -> None:
-        """Store a request's answer, and forget answers created before `older_than`."""
-        with self._lock:
-            def write() -> None:
-                self._db.execute("INSERT OR REPLACE INTO idempotency VALUES (?, ?, ?, ?, ?, ?)",
-                                 (key, answer.body_hash, answer.created, answer.status,
-                                  json.dumps(answer.headers), answer.body))
-                self._db.execute("DELETE FROM idempotency WHERE created < ?", (older_than,))
-            self._transaction(write)
+    def _keep(self, key: str, answer: StoredAnswer, older_than: float) -> None:
+        def write() -> None:
+            self._db.execute("INSERT OR REPLACE INTO idempotency VALUES (?, ?, ?, ?, ?, ?)",
+                             (key, answer.body_hash, answer.created, answer.status,
+                              json.dumps(answer.headers), answer.body))
+            self._db.execute("DELETE FROM idempotency WHERE created < ?", (older_than,))
+        self._transaction(write)
 
     def _transaction(self, body: Callable[[], object]) -> None:
         """`body`'s statements as one transaction: all of them on disk, or none."""
-        def write() -> None:
-            self._db.execute("BEGIN IMMEDIATE")
-            try:
-                body()
-                self._db.execute("COMMIT")
-            except BaseException:
-                self._db.execute("ROLLBACK")
-                raise
-        self._write(write)
-
-    def _write(self, write: Callable[[], object]) -> None:
-        if self._failed is not None:
-            raise StoreFailed(f"the state file stopped taking changes ({self._failed}): "
-                              "restart the service")
+        self._db.execute("BEGIN IMMEDIATE")
         try:
-            write()
-        except sqlite3.Error as exc:
-            self._failed = f"{type(exc).__name__}: {exc}"
-            raise StoreFailed(f"the change could not be saved ({self._failed}) and is not "
-                              "answered as done; restart the service") from exc
+            body()
+            self._db.execute("COMMIT")
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
 
-    def close(self) -> None:
-        """Close the file; a later change fails (StoreFailed), as after a write error."""
-        with self._lock:
-            if self._failed is None:
-                self._failed = "the service is stopping"
-            self._db.close()
+    def _close(self) -> None:
+        self._db.close()
