@@ -1,7 +1,8 @@
 """The FastAPI app: `create_app(settings)` builds one; `app` is the default instance, with
 the paper's 8×8 grid preloaded as map `paper-8x8` (AGV_DEMO_MAP=false turns that off).
 
-State lives in memory, in the app (and with AGV_STATE_PATH on disk too): run one worker.
+State lives in memory, in the app (and with AGV_STATE_PATH on disk, or with AGV_STATE_URL
+in PostgreSQL, too): run one worker per instance.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import contextlib
 import logging
 import signal
 import threading
+import uuid
 from collections.abc import AsyncIterator, Callable
 from pathlib import Path
 from types import FrameType
@@ -24,6 +26,7 @@ from fastapi.staticfiles import StaticFiles
 from app.api.deps import AppState
 from app.api.errors import install_error_handlers
 from app.api.idempotency import IdempotencyMiddleware, MemoryAnswers
+from app.api.leader import LeaderMiddleware
 from app.api.logs import AuditJournal
 from app.api.metrics import MetricsMiddleware
 from app.api.middleware import ApiKeyMiddleware, BodyLimitMiddleware
@@ -51,8 +54,10 @@ from app.core import (
     grid_map,
 )
 from app.core.journal import NO_JOURNAL, ReplayFailed
+from app.pg_store import PostgresStore
+from app.replica import Replica, SingleInstance
 from app.settings import Settings
-from app.storage import SqliteStore, StateUnreadable
+from app.storage import JournalStore, MapRecord, SqliteStore, StateUnreadable
 from app.version import VERSION
 
 __all__ = ["DEMO_MAP_ID", "app", "create_app"]
@@ -77,12 +82,26 @@ file too, restored on start): the service runs as one process.
 """
 
 
-def _registry(settings: Settings) -> tuple[MapRegistry, SqliteStore | None]:
-    """The maps, restored from AGV_STATE_PATH when it is set (StateUnreadable if the file
-    cannot be read back: the service must not start on a state it cannot trust)."""
-    store = None
+def _store(settings: Settings) -> JournalStore | None:
+    """AGV_STATE_URL's database, else AGV_STATE_PATH's file, else none (memory only)."""
+    if settings.state_url:
+        return PostgresStore(settings.state_url, settings.state_compact_ops,
+                             instance=uuid.uuid4().hex[:12],
+                             advertise_url=_advertise_url(settings))
     if settings.state_path:
-        store = SqliteStore(settings.state_path, settings.state_compact_ops)
+        return SqliteStore(settings.state_path, settings.state_compact_ops)
+    return None
+
+
+def _advertise_url(settings: Settings) -> str:
+    return settings.advertise_url.rstrip("/") or f"http://{settings.host}:{settings.port}"
+
+
+def _registry(settings: Settings) -> tuple[MapRegistry, JournalStore | None,
+                                           list[MapRecord]]:
+    """The maps, restored from the store when there is one (StateUnreadable if it cannot
+    be read back: the service must not start on a state it cannot trust)."""
+    store = _store(settings)
     registry = MapRegistry(
         max_maps=settings.max_maps,
         max_nodes=settings.max_nodes,
@@ -92,13 +111,15 @@ def _registry(settings: Settings) -> tuple[MapRegistry, SqliteStore | None]:
         cache=HeuristicCache(max_bytes=settings.heuristic_cache_mb * 2**20),
         store=AuditJournal(store or NO_JOURNAL),
     )
+    records: list[MapRecord] = []
     if store is not None:
+        records = store.load()
         try:
-            registry.restore((m.map_id, m.snapshot, m.ops) for m in store.load())
+            registry.restore((m.map_id, m.snapshot, m.ops) for m in records)
         except ReplayFailed as exc:
-            raise StateUnreadable(settings.state_path, str(exc)) from exc
-        log.info("restored %d maps from %s", len(registry.all()), settings.state_path)
-    return registry, store
+            raise StateUnreadable(store.name, str(exc)) from exc
+        log.info("restored %d maps from %s", len(registry.all()), store.name)
+    return registry, store, records
 
 
 def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
@@ -123,10 +144,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
     if settings.planning_engine is not None:
         engine.set_engine(settings.planning_engine)
-    registry, store = _registry(settings)
+    registry, store, records = _registry(settings)
     state = AppState(settings=settings, registry=registry)
-    if settings.demo_map and DEMO_MAP_ID not in state.registry:  # (kept across restarts)
-        state.registry.add(grid_map(8, 8), VehicleProfile(), DEMO_MAP_ID)
+
+    def add_demo_map() -> None:
+        if settings.demo_map and DEMO_MAP_ID not in registry:  # (kept across restarts)
+            registry.add(grid_map(8, 8), VehicleProfile(), DEMO_MAP_ID)
+
+    if isinstance(store, PostgresStore):
+        # Only a leader writes, the demo map too: a follower gets it from the journal.
+        replica = Replica(store, registry, state.streams, on_lead=add_demo_map)
+        replica.start({r.map_id: (r.added, r.seq) for r in records})
+        state.replica = replica
+    else:
+        state.replica = SingleInstance(_advertise_url(settings) if settings.advertise_url
+                                       else None)
+        add_demo_map()
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -136,6 +169,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         yield
         state.ready = False
         state.streams.close_all()
+        state.replica.stop()
         state.registry.store.close()  # (a clean stop folds the WAL into the file)
 
     app = FastAPI(
@@ -162,6 +196,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # the body's size before its Idempotency-Key.
     app.add_middleware(IdempotencyMiddleware, answers=store or MemoryAnswers(),
                        ttl_seconds=settings.idempotency_ttl_hours * 3600)
+    # Outside the keys: a follower sends a write on before it could be looked up.
+    app.add_middleware(LeaderMiddleware, status=lambda: state.replica)
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     app.add_middleware(ApiKeyMiddleware, keys=settings.api_keys)
     app.add_middleware(MetricsMiddleware, metrics=state.metrics)  # counts the 401s too

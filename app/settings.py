@@ -61,6 +61,13 @@ class Settings(BaseSettings):
     state_path: str = Field(
         "", description="SQLite file the service keeps its state in (every answered change "
         "is on disk first; restored on start). Empty: memory only.")
+    state_url: str = Field(
+        "", description="PostgreSQL database the service keeps its state in instead "
+        "(`postgresql://USER@HOST:PORT/DB`): several instances on one database, one the "
+        "leader, the others followers taking over when it dies. Wins over AGV_STATE_PATH.")
+    advertise_url: str = Field(
+        "", description="The URL other instances send writes to while this one leads "
+        "(their 307s). Empty: http://AGV_HOST:AGV_PORT.")
     state_compact_ops: int = Field(
         5000, ge=1, description="Operations recorded for a map before they are replaced "
         "by a snapshot of it (keeps the state file small).")
@@ -70,6 +77,13 @@ class Settings(BaseSettings):
     events_keepalive_seconds: float = Field(
         15.0, gt=0, description="A comment line on an idle event stream this often."
     )
+
+    @field_validator("state_url")
+    @classmethod
+    def _postgres_url(cls, value: str) -> str:
+        if value and not value.startswith(("postgresql://", "postgres://")):
+            raise ValueError("AGV_STATE_URL must be a postgresql:// URL (or empty)")
+        return value
 
     @field_validator("api_keys", mode="before")
     @classmethod

@@ -123,12 +123,14 @@ class NotLeader(StoreFailed):
 class MapRecord:
     """What the store holds for one map: its snapshot (None: none yet) and the operations
     after it, oldest first, with the sequence number of the last one (`seq`). The first
-    operation of a map never snapshotted is its `map.add`."""
+    operation of a map never snapshotted is its `map.add`. `added` (PostgreSQL) tells one
+    incarnation of a map id from a later one (removed and added again)."""
 
     map_id: str
     snapshot: FleetState | None
     ops: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
     seq: int = 0
+    added: int = 0
 
 
 def assemble(where: str, snapshots: Iterable[tuple[str, int, int, bytes]],
@@ -259,8 +261,9 @@ class JournalStore(ABC):
                               "restart the service")
         try:
             write()
-        except NotLeader:
-            raise  # nothing was written, and memory is the journal's (see pg_store)
+        except NotLeader as exc:  # nothing was written, but memory holds the change
+            self._failed = str(exc)
+            raise
         except self.errors as exc:
             self._failed = f"{type(exc).__name__}: {exc}"
             raise StoreFailed(f"the change could not be saved ({self._failed}) and is not "

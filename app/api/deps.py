@@ -12,6 +12,7 @@ from app.api.metrics import Metrics
 from app.api.streams import EventStreams
 from app.core import Fleet, MapRegistry
 from app.core.graph import NodeId as CoreNodeId
+from app.replica import ReplicaStatus, SingleInstance
 from app.schemas.common import AgvId as AgvIdType
 from app.settings import Settings
 
@@ -33,10 +34,12 @@ class AppState:
     registry: MapRegistry
     streams: EventStreams = field(default_factory=EventStreams)
     ready: bool = True
+    #: Leader or follower (one instance alone always leads).
+    replica: ReplicaStatus = field(default_factory=lambda: SingleInstance(None))
     metrics: Metrics = field(init=False)
 
     def __post_init__(self) -> None:
-        self.metrics = Metrics(self.registry.all)
+        self.metrics = Metrics(self.registry.all, lambda: self.replica)
 
 
 # Dependencies are `async def` on purpose: FastAPI runs a plain `def` dependency in the

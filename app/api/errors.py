@@ -110,6 +110,10 @@ _TYPES = [
                 "The request with this Idempotency-Key was carried out, but the service "
                 "stopped before its answer was kept: nothing was done twice; read the "
                 "resource to see the result."),
+    ProblemType("no-leader", 503, "No leader",
+                "Several instances share one database (AGV_STATE_URL) and none of them "
+                "leads at the moment (or this one lost its database session): a write "
+                "can be taken nowhere now; retry after `Retry-After` seconds."),
     ProblemType("state-store-failed", 503, "State could not be saved",
                 "The state file (AGV_STATE_PATH) failed to take a change: it was not "
                 "answered as done, and no later change is taken until the service is "

@@ -1,8 +1,10 @@
-"""`Idempotency-Key` on every POST: a retried request gets its first answer again and
-commits nothing twice (with AGV_STATE_PATH, also after a restart).
+"""`Idempotency-Key` on every write (`POST`, `PUT`, `PATCH`, `DELETE`): a retried request
+gets its first answer again and commits nothing twice (with AGV_STATE_PATH or AGV_STATE_URL,
+also after a restart, and with AGV_STATE_URL on whichever instance leads by then: the key
+is journaled with the change it made).
 
-Keys are scoped by the API key that sent them (a digest of it, never the key) and the
-path, and kept `ttl` seconds (AGV_IDEMPOTENCY_TTL_HOURS). The first request with a key runs
+Keys are scoped by the API key that sent them (a digest of it, never the key), the
+method and the path, and kept `ttl` seconds (AGV_IDEMPOTENCY_TTL_HOURS). The first request with a key runs
 and its answer is kept (2xx and 4xx: a 5xx, such as an exhausted planning budget, may be
 retried for real); the same key and body again replays that answer with
 `Idempotent-Replayed: true`; the same key with another body is `422`; the same key while
@@ -27,6 +29,7 @@ from app.storage import REQUEST_KEY, StoredAnswer
 __all__ = ["AnswerStore", "IdempotencyMiddleware", "MemoryAnswers"]
 
 HEADER = b"idempotency-key"
+_WRITES = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 _KEPT_HEADERS = (b"content-type", b"location", b"retry-after")
 _MAX_KEY = 255
 
@@ -66,7 +69,7 @@ class IdempotencyMiddleware:
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         headers = dict(scope.get("headers", [])) if scope["type"] == "http" else {}
         raw_key = headers.get(HEADER)
-        if scope.get("method") != "POST" or raw_key is None:
+        if scope.get("method") not in _WRITES or raw_key is None:
             await self.app(scope, receive, send)
             return
         path: str = scope.get("path", "")
@@ -78,7 +81,9 @@ class IdempotencyMiddleware:
             return
         messages, body = await _read_body(receive)
         digest = hashlib.sha256(body).hexdigest()
-        key = f"{key_id(headers.get(b'authorization', b''))}|{path}|{given}"
+        # The method is part of the scope: a PUT and a DELETE of one path are two requests.
+        method = scope.get("method", "")
+        key = f"{key_id(headers.get(b'authorization', b''))}|{method} {path}|{given}"
         now = time.time()
         with self._lock:  # (never held across an await: it is a thread lock)
             running = key in self._running

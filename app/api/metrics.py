@@ -7,6 +7,10 @@
     agv_planning_expanded_states{algorithm, heuristic} states each search expanded
     agv_windows{map} · agv_agvs{map} · agv_routes{map} what each map holds, at scrape time
     agv_retimings_total{map}                           routes re-timed by reports and delays
+    agv_role{role}                                     1 for this instance's role (leader,
+                                                       follower), 0 for the other
+    agv_journal_lag_seconds                            how far a follower's applied journal
+                                                       may be behind the database (0: leader)
 
 The request metrics come from an ASGI middleware that reads the matched route's template
 (`/v1/maps/{map_id}/routes`, never the raw path: label values stay few) and, for problem
@@ -26,6 +30,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.api.logs import CALLER, key_id, log_access
 from app.core import Fleet, PlanStats
+from app.replica import ReplicaStatus
 
 __all__ = ["Metrics", "MetricsMiddleware"]
 
@@ -57,8 +62,27 @@ class _FleetCollector(Collector):
         yield from (windows, agvs, routes, retimed)
 
 
+class _RoleCollector(Collector):
+    """Leader or follower, and the follower's lag, read when Prometheus scrapes."""
+
+    def __init__(self, status: Callable[[], ReplicaStatus]) -> None:
+        self.status = status
+
+    def collect(self) -> Iterator[Metric]:
+        status = self.status()
+        role = GaugeMetricFamily("agv_role", "This instance's role (1) on its database.",
+                                 labels=["role"])
+        for name in ("leader", "follower"):
+            role.add_metric([name], 1.0 if status.role == name else 0.0)
+        yield role
+        yield GaugeMetricFamily("agv_journal_lag_seconds", "Seconds since this instance "
+                                "last had every committed change applied (0 on the leader).",
+                                value=status.lag_s())
+
+
 class Metrics:
-    def __init__(self, fleets: Callable[[], list[Fleet]]) -> None:
+    def __init__(self, fleets: Callable[[], list[Fleet]],
+                 status: Callable[[], ReplicaStatus] | None = None) -> None:
         self.registry = CollectorRegistry()
         self.requests = Counter("agv_http_requests", "HTTP requests by route and status.",
                                 ["method", "route", "status"], registry=self.registry)
@@ -74,6 +98,8 @@ class Metrics:
                                   ["algorithm", "heuristic"], buckets=_EXPANDED_BUCKETS,
                                   registry=self.registry)
         self.registry.register(_FleetCollector(fleets))
+        if status is not None:
+            self.registry.register(_RoleCollector(status))
 
     def planned(self, stats: PlanStats) -> None:
         labels = (stats.algorithm, stats.heuristic)

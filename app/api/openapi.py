@@ -74,9 +74,14 @@ _IDEMPOTENCY_KEY = {
     "description": "Makes a retry safe: the same key and body again get the first answer "
     "(`Idempotent-Replayed: true`) and commit nothing twice, also across a restart; the "
     "same key with another body is `422 /problems/idempotency-key-reused`, while the first "
-    "request still runs `409 /problems/idempotency-key-in-use`. Scoped by API key and path, "
-    "kept AGV_IDEMPOTENCY_TTL_HOURS (24 h).",
+    "request still runs `409 /problems/idempotency-key-in-use`. Scoped by API key, method "
+    "and path, journaled with the change (any instance that leads later knows it), kept AGV_IDEMPOTENCY_TTL_HOURS (24 h).",
 }
+
+
+_FOLLOWER = ("Sent to a follower (several instances on one database, AGV_STATE_URL): "
+             "repeat the request, body and Idempotency-Key included, at `Location`, the "
+             "leader.")
 
 
 def _post_process(doc: dict[str, Any]) -> dict[str, Any]:
@@ -102,8 +107,14 @@ def _post_process(doc: dict[str, Any]) -> dict[str, Any]:
             if "requestBody" in op:
                 responses.setdefault("413", {"description": "The body is over "
                                              "AGV_MAX_BODY_BYTES (`/problems/payload-too-large`)."})
-            if method == "post":
+            if method in ("post", "put", "patch", "delete"):
                 op.setdefault("parameters", []).append(_IDEMPOTENCY_KEY)
+            if path.startswith("/v1") and (method != "get" or path.endswith("/order")):
+                responses.setdefault("307", {"description": _FOLLOWER, "headers": {
+                    "Location": {"description": "The leader's URL, same path and query.",
+                                 "schema": {"type": "string"}}}})
+                responses.setdefault("503", {"description": "No leader at the moment "
+                                             "(`/problems/no-leader`, `Retry-After`)."})
             for code, response in responses.items():
                 if code == "201":
                     response["headers"] = {"Location": {

@@ -110,6 +110,15 @@ class MapRegistry:
         self.cache.forget_map(fleet.map)
         return fleet
 
+    def discard(self, map_id: str) -> Fleet | None:
+        """Drop a map that is gone from the store already (a follower applying another
+        instance's removal): nothing is recorded."""
+        with self._lock:
+            fleet = self._fleets.pop(map_id, None)
+        if fleet is not None:
+            self.cache.forget_map(fleet.map)
+        return fleet
+
     def __contains__(self, map_id: object) -> bool:
         return map_id in self._fleets
 

@@ -32,14 +32,26 @@ async def healthz() -> HealthPublic:
     operation_id="readyz",
     response_description="Ready to plan.",
     summary="Readiness",
-    description="`200` when the service is ready to plan (started, not shutting down), "
-    "else `503 /problems/not-ready`. Never needs an API key.",
+    description="`200` when the service is ready to plan (started, not shutting down): the "
+    "leader, or a follower at most 1 s behind the journal; else `503 /problems/not-ready` "
+    "with the same `role`, `leader` and `lag_s` (a follower catching up, the database "
+    "unreachable). Never needs an API key.",
     responses=problems(503),
 )
 async def readyz(state: StateDep) -> ReadyPublic:
+    replica = state.replica
+    role = "leader" if replica.role == "leader" else "follower"
+    leader, lag = replica.leader_url(), round(replica.lag_s(), 3)
     if not state.ready:
-        raise ApiProblem("not-ready", "the service is shutting down")
-    return ReadyPublic(status="ready", maps=len(state.registry.all()))
+        raise ApiProblem("not-ready", "the service is shutting down", role=role,
+                         leader=leader, lag_s=lag)
+    if not replica.ready():
+        why = ("this leader lost its database session" if role == "leader" else
+               f"this follower is {lag} s behind the journal (or the database is "
+               "unreachable)")
+        raise ApiProblem("not-ready", why, role=role, leader=leader, lag_s=lag)
+    return ReadyPublic(status="ready", maps=len(state.registry.all()), role=role,
+                       leader=leader, lag_s=lag)
 
 
 @router.get(
