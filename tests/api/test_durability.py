@@ -82,18 +82,27 @@ def busy(c: TestClient) -> None:
                   ).status_code == 201
 
 
+def snapshot_count(store: dict[str, str]) -> int:
+    if "state_path" in store:
+        with sqlite3.connect(store["state_path"]) as db:
+            return int(db.execute("SELECT COUNT(*) FROM snapshots").fetchone()[0])
+    import psycopg
+
+    with psycopg.connect(store["state_url"]) as db:
+        row = db.execute("SELECT COUNT(*) FROM agv_snapshots").fetchone()
+        return int(row[0]) if row else 0
+
+
 @pytest.mark.parametrize("compact_ops", [5000, 3])
-def test_a_restarted_service_answers_every_get_as_before(tmp_path: Path,
+def test_a_restarted_service_answers_every_get_as_before(state_store: dict[str, str],
                                                          compact_ops: int) -> None:
-    path = str(tmp_path / "state.db")
-    with TestClient(make_app(state_path=path, state_compact_ops=compact_ops)) as c:
+    with TestClient(make_app(**state_store, state_compact_ops=compact_ops)) as c:
         busy(c)
         before = everything(c)
         log = events(c, "line")
     if compact_ops == 3:  # every map was snapshotted at least once
-        with sqlite3.connect(path) as db:
-            assert db.execute("SELECT COUNT(*) FROM snapshots").fetchone()[0] >= 2
-    with TestClient(make_app(state_path=path, state_compact_ops=compact_ops)) as c:
+        assert snapshot_count(state_store) >= 2
+    with TestClient(make_app(**state_store, state_compact_ops=compact_ops)) as c:
         assert everything(c) == before
         assert events(c, "line") == log
         r = c.post("/v1/maps/hall-a/routes", json={"agv_id": "E", "start": 5, "goal": 6,
@@ -104,19 +113,18 @@ def test_a_restarted_service_answers_every_get_as_before(tmp_path: Path,
         assert events(c, "line")[: len(log)] == log
         assert events(c, "line")[-1][0] == log[-1][0] + 1  # ids go on, never reused
         after = everything(c)
-    with TestClient(make_app(state_path=path)) as c:
+    with TestClient(make_app(**state_store)) as c:
         assert everything(c) == after
 
 
-def test_a_removed_map_stays_removed_and_the_demo_map_is_not_doubled(tmp_path: Path
-                                                                       ) -> None:
-    path = str(tmp_path / "state.db")
-    with TestClient(make_app(state_path=path)) as c:
+def test_a_removed_map_stays_removed_and_the_demo_map_is_not_doubled(
+        state_store: dict[str, str]) -> None:
+    with TestClient(make_app(**state_store)) as c:
         assert c.post("/v1/maps", json=HALL_A).status_code == 201
         assert c.delete("/v1/maps/hall-a").status_code == 204
         assert c.post("/v1/maps", json={**HALL_A, "grid": {"rows": 4, "cols": 4}}
                       ).status_code == 201
-    with TestClient(make_app(state_path=path)) as c:
+    with TestClient(make_app(**state_store)) as c:
         maps = {m["id"]: m for m in c.get("/v1/maps").json()["items"]}
         assert sorted(maps) == ["hall-a", "paper-8x8"]
         assert maps["hall-a"]["node_count"] == 16
