@@ -17,8 +17,10 @@ problem+json.
 
 from __future__ import annotations
 
+import asyncio
 import json
-from collections.abc import AsyncIterator, Iterator, Mapping
+import time
+from collections.abc import AsyncIterator, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 from urllib.parse import quote
@@ -26,6 +28,7 @@ from urllib.parse import quote
 import httpx
 from pydantic import BaseModel
 
+from app.client_failover import Attempts, Targets, split_urls
 from app.schemas import (
     AgvList,
     AgvPublic,
@@ -303,12 +306,21 @@ def _headers(api_key: str | None) -> dict[str, str]:
 
 class AgvClient:
     """Sync client. `AgvClient(base_url, api_key=...)`, or wrap an existing `httpx.Client`
-    (e.g. FastAPI's TestClient) with `AgvClient(http=client)`."""
+    (e.g. FastAPI's TestClient) with `AgvClient(http=client)`.
 
-    def __init__(self, base_url: str = "http://127.0.0.1:8000", api_key: str | None = None,
-                 timeout: float = 30.0, http: httpx.Client | None = None) -> None:
+    Several instances on one database: `base_url` may list them (a sequence, or
+    comma-separated). A follower's `307` is followed to the leader; a lost connection or a
+    `503` is tried again on the next instance for up to `retry_for` seconds, a write with
+    the same `Idempotency-Key` every time (app/client_failover.py): done exactly once."""
+
+    def __init__(self, base_url: str | Sequence[str] = "http://127.0.0.1:8000",
+                 api_key: str | None = None, timeout: float = 30.0,
+                 http: httpx.Client | None = None, retry_for: float | None = None) -> None:
         self._own = http is None
-        self.http = http or httpx.Client(base_url=base_url, timeout=timeout)
+        self.targets = Targets([""] if http is not None else split_urls(base_url))
+        # Retries by default only with URLs of our own (a wrapped TestClient answers as is).
+        self.retry_for = retry_for if retry_for is not None else (0.0 if http else 15.0)
+        self.http = http or httpx.Client(base_url=self.targets.base(), timeout=timeout)
         self.http.headers.update(_headers(api_key))
 
     def __enter__(self) -> AgvClient:
@@ -322,9 +334,22 @@ class AgvClient:
             self.http.close()
 
     def _send(self, call: _Call) -> httpx.Response:
-        response = self.http.request(call.method, call.path, params=call.params,
-                                     json=call.body)
-        return _check(call, response)
+        tries = Attempts(self.targets, call.method, call.path, self.retry_for)
+        while True:
+            try:
+                response = self.http.request(
+                    call.method, tries.url(), params=call.params if tries.with_params()
+                    else None, json=call.body, headers=tries.headers())
+            except httpx.TransportError:
+                pause = tries.lost()
+                if pause is None:
+                    raise
+                time.sleep(pause)
+                continue
+            pause = tries.answered(response)
+            if pause is None:
+                return _check(call, response)
+            time.sleep(pause)
 
     def _get(self, call: _Call, model: type[Model]) -> Model:
         return model.model_validate_json(self._send(call).content)
@@ -460,7 +485,7 @@ class AgvClient:
                       timeout: float | None = None) -> Iterator[ServerEvent]:
         """The map's events as they come (a generator: close it to disconnect)."""
         path, headers = _events(map_id, last_event_id)
-        with self.http.stream("GET", path, headers=headers,
+        with self.http.stream("GET", self.targets.base() + path, headers=headers,
                               timeout=httpx.Timeout(timeout, connect=10.0)) as response:
             if response.status_code != 200:
                 response.read()
@@ -475,10 +500,14 @@ class AgvClient:
 class AsyncAgvClient:
     """Async client: the same methods as `AgvClient`, awaitable."""
 
-    def __init__(self, base_url: str = "http://127.0.0.1:8000", api_key: str | None = None,
-                 timeout: float = 30.0, http: httpx.AsyncClient | None = None) -> None:
+    def __init__(self, base_url: str | Sequence[str] = "http://127.0.0.1:8000",
+                 api_key: str | None = None, timeout: float = 30.0,
+                 http: httpx.AsyncClient | None = None, retry_for: float | None = None
+                 ) -> None:
         self._own = http is None
-        self.http = http or httpx.AsyncClient(base_url=base_url, timeout=timeout)
+        self.targets = Targets([""] if http is not None else split_urls(base_url))
+        self.retry_for = retry_for if retry_for is not None else (0.0 if http else 15.0)
+        self.http = http or httpx.AsyncClient(base_url=self.targets.base(), timeout=timeout)
         self.http.headers.update(_headers(api_key))
 
     async def __aenter__(self) -> AsyncAgvClient:
@@ -492,9 +521,22 @@ class AsyncAgvClient:
             await self.http.aclose()
 
     async def _send(self, call: _Call) -> httpx.Response:
-        response = await self.http.request(call.method, call.path, params=call.params,
-                                           json=call.body)
-        return _check(call, response)
+        tries = Attempts(self.targets, call.method, call.path, self.retry_for)
+        while True:
+            try:
+                response = await self.http.request(
+                    call.method, tries.url(), params=call.params if tries.with_params()
+                    else None, json=call.body, headers=tries.headers())
+            except httpx.TransportError:
+                pause = tries.lost()
+                if pause is None:
+                    raise
+                await asyncio.sleep(pause)
+                continue
+            pause = tries.answered(response)
+            if pause is None:
+                return _check(call, response)
+            await asyncio.sleep(pause)
 
     async def _get(self, call: _Call, model: type[Model]) -> Model:
         return model.model_validate_json((await self._send(call)).content)
@@ -628,7 +670,7 @@ class AsyncAgvClient:
     async def stream_events(self, map_id: str, last_event_id: int | None = None,
                             timeout: float | None = None) -> AsyncIterator[ServerEvent]:
         path, headers = _events(map_id, last_event_id)
-        async with self.http.stream("GET", path, headers=headers,
+        async with self.http.stream("GET", self.targets.base() + path, headers=headers,
                                     timeout=httpx.Timeout(timeout, connect=10.0)
                                     ) as response:
             if response.status_code != 200:

@@ -4,9 +4,9 @@ also after a restart, and with AGV_STATE_URL on whichever instance leads by then
 is journaled with the change it made).
 
 Keys are scoped by the API key that sent them (a digest of it, never the key), the
-method and the path, and kept `ttl` seconds (AGV_IDEMPOTENCY_TTL_HOURS). The first request with a key runs
-and its answer is kept (2xx and 4xx: a 5xx, such as an exhausted planning budget, may be
-retried for real); the same key and body again replays that answer with
+method and the path, and kept `ttl` seconds (AGV_IDEMPOTENCY_TTL_HOURS). The first request
+with a key runs and its answer is kept (2xx and 4xx: a 5xx, such as an exhausted planning
+budget, may be retried for real); the same key and body again replays that answer with
 `Idempotent-Replayed: true`; the same key with another body is `422`; the same key while
 the first request still runs is `409`. The first change a request makes records its key in
 the same transaction (storage.REQUEST_KEY), so even a service stopped between the change

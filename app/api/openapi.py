@@ -75,7 +75,8 @@ _IDEMPOTENCY_KEY = {
     "(`Idempotent-Replayed: true`) and commit nothing twice, also across a restart; the "
     "same key with another body is `422 /problems/idempotency-key-reused`, while the first "
     "request still runs `409 /problems/idempotency-key-in-use`. Scoped by API key, method "
-    "and path, journaled with the change (any instance that leads later knows it), kept AGV_IDEMPOTENCY_TTL_HOURS (24 h).",
+    "and path, journaled with the change (any instance that leads later knows it), "
+    "kept AGV_IDEMPOTENCY_TTL_HOURS (24 h).",
 }
 
 
