@@ -38,6 +38,7 @@ from app.storage import (
     NotLeader,
     StateUnreadable,
     StoredAnswer,
+    StoreFailed,
     assemble,
 )
 
@@ -171,6 +172,18 @@ class PostgresStore(JournalStore):
         with self._read_lock:
             return list(self._reader.execute(sql.encode(), args).fetchall())
 
+    def answer(self, key: str) -> StoredAnswer | None:
+        try:
+            rows = self._read("SELECT body_hash, created, status, headers, body FROM "
+                              "agv_idempotency WHERE key = %s", (key,))
+        except psycopg.Error as exc:  # (a read: nothing to latch)
+            raise StoreFailed(f"{self.name} is unreachable ({_first_line(exc)})") from exc
+        if not rows:
+            return None
+        h, created, status, headers, body = rows[0]
+        return StoredAnswer(h, created, status, json.loads(headers or "{}"),
+                            bytes(body or b""))
+
     def read_all(self) -> list[MapRecord]:
         """Every map as the database holds it (one consistent snapshot of it)."""
         with self._read_lock, self._reader.transaction():
@@ -224,15 +237,6 @@ class PostgresStore(JournalStore):
                           "EXTRACT(EPOCH FROM now() - heartbeat) FROM agv_leader")
         epoch, instance, url, age = rows[0]
         return LeaderRow(int(epoch), instance, url, None if age is None else float(age))
-
-    def answer(self, key: str) -> StoredAnswer | None:
-        rows = self._read("SELECT body_hash, created, status, headers, body FROM "
-                          "agv_idempotency WHERE key = %s", (key,))
-        if not rows:
-            return None
-        h, created, status, headers, body = rows[0]
-        return StoredAnswer(h, created, status, json.loads(headers or "{}"),
-                            bytes(body or b""))
 
     # -- the lease ----------------------------------------------------------------------------
     def try_lead(self) -> bool:

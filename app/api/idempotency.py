@@ -16,6 +16,7 @@ and the kept answer never commits it twice: the retry then gets `409` saying so.
 from __future__ import annotations
 
 import hashlib
+import logging
 import threading
 import time
 from typing import Protocol
@@ -24,9 +25,11 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.api.errors import problem_response
 from app.api.logs import key_id
-from app.storage import REQUEST_KEY, StoredAnswer
+from app.storage import REQUEST_KEY, StoredAnswer, StoreFailed
 
 __all__ = ["AnswerStore", "IdempotencyMiddleware", "MemoryAnswers"]
+
+log = logging.getLogger("app.idempotency")
 
 HEADER = b"idempotency-key"
 _WRITES = frozenset({"POST", "PUT", "PATCH", "DELETE"})
@@ -95,7 +98,12 @@ class IdempotencyMiddleware:
                 path)(scope, receive, send)
             return
         try:
-            stored = self.answers.answer(key)
+            try:
+                stored = self.answers.answer(key)
+            except StoreFailed as exc:  # the database is unreachable: nothing is done
+                await problem_response("state-store-failed", f"{exc}", 503, path, {
+                    "Retry-After": "1"})(scope, receive, send)
+                return
             if stored is not None and stored.created >= now - self.ttl:
                 await self._replay(stored, digest, path, scope, receive, send)
                 return
@@ -149,8 +157,12 @@ class IdempotencyMiddleware:
         finally:
             REQUEST_KEY.reset(token)
         if status < 500:
-            self.answers.keep_answer(key, StoredAnswer(digest, now, status, kept, bytes(body)),
-                                     now - self.ttl)
+            try:
+                self.answers.keep_answer(key, StoredAnswer(digest, now, status, kept,
+                                                           bytes(body)), now - self.ttl)
+            except StoreFailed as exc:
+                # Answered already; a retry gets 409 idempotent-answer-lost, never a redo.
+                log.warning("the answer to %s was not kept: %s", scope.get("path"), exc)
 
 
 async def _read_body(receive: Receive) -> tuple[list[Message], bytes]:

@@ -112,7 +112,8 @@ def test_unexpected_errors_are_problems_too() -> None:
 def test_health_and_readiness(client: TestClient) -> None:
     h = client.get("/healthz")
     assert h.status_code == 200 and h.json()["status"] == "ok" and h.json()["version"]
-    assert client.get("/readyz").json() == {"status": "ready", "maps": 1}
+    assert client.get("/readyz").json() == {"status": "ready", "maps": 1, "role": "leader",
+                                            "leader": None, "lag_s": 0.0}
 
 
 def test_not_ready_while_shutting_down() -> None:
