@@ -129,15 +129,23 @@ class PostgresStore(JournalStore):
         #: Reads (followers' catch-up, idempotency answers) on a connection of their own,
         #: so that they never wait behind a write.
         self._read_lock = threading.Lock()
+        opened: list[psycopg.Connection[Any]] = []
         try:
             self._db = self.connect()
+            opened.append(self._db)
             self._reader = self.connect()
+            opened.append(self._reader)
             self._migrate()
-        except psycopg.OperationalError as exc:
-            raise StateUnreadable(url, str(exc), message=(
-                f"cannot reach the state database {redact(url)} ({_first_line(exc)}); the "
-                "service does not start: check AGV_STATE_URL and that the server runs")) from exc
-        self._loaded_from(self.read_all())
+            self._loaded_from(self.read_all())
+        except BaseException as exc:
+            for conn in opened:
+                conn.close()
+            if isinstance(exc, psycopg.OperationalError):
+                raise StateUnreadable(url, str(exc), message=(
+                    f"cannot reach the state database {redact(url)} ({_first_line(exc)}); "
+                    "the service does not start: check AGV_STATE_URL and that the server "
+                    "runs")) from exc
+            raise
 
     def connect(self) -> psycopg.Connection[Any]:
         """A session of this instance (named, so another instance can end it)."""
