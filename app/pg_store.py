@@ -16,8 +16,9 @@ default). What a shared database adds is the leader (app/replica.py decides who 
   append the same step either.
 - Every append notifies `agv_journal` (delivered at commit) so followers read it at once.
 
-Our sessions use TCP keepalives and `tcp_user_timeout` of 3 s, so a server or network that
-vanished fails a statement within seconds instead of at TCP's own give-up time.
+Our sessions use TCP keepalives and `tcp_user_timeout` of 3 s on both ends, so a server or
+network that vanished fails a statement within seconds, and the server ends the sessions
+(and the lock) of a machine that vanished, instead of at TCP's own give-up time.
 """
 
 from __future__ import annotations
@@ -51,6 +52,13 @@ SCHEMA_VERSION = 1
 LEASE_KEY = 0x61677601
 _SCHEMA_KEY = 0x61677602
 CHANNEL = "agv_journal"
+
+#: Every session of ours: commits durable on the server before they return, and the
+#: server's side of the socket given up on within 3 s too (its defaults wait hours), so a
+#: dead machine's lock does not outlive it by TCP's own timeouts.
+_SESSION_OPTIONS = ("-c synchronous_commit=on -c tcp_keepalives_idle=1 "
+                    "-c tcp_keepalives_interval=1 -c tcp_keepalives_count=2 "
+                    "-c tcp_user_timeout=3000")
 
 #: Statements that bring the schema from version i to i + 1 (index i).
 _MIGRATIONS: list[str] = ["""
@@ -153,7 +161,7 @@ class PostgresStore(JournalStore):
             self.url, autocommit=True, connect_timeout=3,
             application_name=f"agv-planner {self.instance}"[:63],
             keepalives=1, keepalives_idle=1, keepalives_interval=1, keepalives_count=2,
-            tcp_user_timeout=3000, options="-c synchronous_commit=on")
+            tcp_user_timeout=3000, options=_SESSION_OPTIONS)
 
     def _migrate(self) -> None:
         """Create the schema, or bring it up to this code's version (under a lock: two
