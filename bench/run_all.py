@@ -1,4 +1,4 @@
-"""Run every benchmark (issues 2, 5, 10, 12, 13 and 14), rewrite docs/benchmarks.md's tables
+"""Run every benchmark (issues 2, 5, 10, 12, 13, 14 and 26), rewrite docs/benchmarks.md's tables
 and plots.
 
     make bench                      # = .venv/bin/python bench/run_all.py
@@ -54,6 +54,7 @@ QUICK: dict[str, list[str]] = {
     "batch": ["batch_bench.py", "--counts", "50,100,200"],
     "profile": ["profile_core.py", "--queries", "30"],
     "durability": ["durability_bench.py", "--rounds", "7", "--commits", "200"],
+    "failover": ["failover_bench.py", "--kills", "10", "--rounds", "5", "--commits", "150"],
     "parallel": ["parallel_bench.py", "--rounds", "5", "--seconds", "3"],
     # The league's rules (bench/league.py): the adapter's policy as the judge ran it, and
     # the policy for throughput at 1,000 and 5,000 ticks; the second instance.
@@ -70,10 +71,10 @@ FULL: dict[str, list[str]] = {
 }
 #: Run after the others, alone: they measure what two cores do (two clients at once; the
 #: fsync cost against the in-memory commit), which a neighbouring benchmark would halve.
-ALONE = frozenset({"durability", "parallel"})
+ALONE = frozenset({"durability", "parallel", "failover"})
 # The longest first: it takes one worker for most of the run, the rest share the other.
 ORDER = ("league-best-5000", "scale", "heuristics", "core", "peers", "algorithms", "batch",
-         "profile", "durability", "parallel", "league-adapter-1000", "league-best-1000",
+         "profile", "durability", "failover", "parallel", "league-adapter-1000", "league-best-1000",
          "league-second-1000")
 
 
@@ -390,6 +391,22 @@ def sec_durability(r: dict[str, Any]) -> str:
     ])
 
 
+def sec_failover(r: dict[str, Any]) -> str:
+    d = r["data"]
+    return "\n".join([
+        "### Issue 26, several instances on one database: failover, and commits per second\n",
+        f"`{r['command']}` ({r['seconds']:.0f} s): a real PostgreSQL and two `agv-planner "
+        f"serve` on it; {d['kills']} times the leader killed (SIGKILL) and one write sent to "
+        "the follower until it answered 201: the time from the kill to that answer. Then "
+        "the whole API in process (as durability above), each commit a `POST …/routes` and "
+        f"its `DELETE`, {d['rounds']} rounds of {d['commits']} per store, alternating.\n",
+        f"- failover: p50 **{f(d['p50'])} s**, max **{f(d['max'])} s** (goal ≤ 2 s: "
+        f"{'met' if d['p50_ok'] else 'missed'}; ≤ 5 s: {'met' if d['max_ok'] else 'missed'})"
+        "\n",
+        _rates_table("state", "commits/s", d, ("memory", "sqlite", "postgresql")),
+    ])
+
+
 def sec_parallel(r: dict[str, Any]) -> str:
     d = r["data"]
     return "\n".join([
@@ -503,6 +520,8 @@ def render(results: dict[str, dict[str, Any]], extra_scale: list[dict[str, Any]]
         parts += [sec_profile(results["profile"]), ""]
     if results.get("durability", {}).get("data"):
         parts += [sec_durability(results["durability"]), ""]
+    if results.get("failover", {}).get("data"):
+        parts += [sec_failover(results["failover"]), ""]
     if results.get("parallel", {}).get("data"):
         parts += [sec_parallel(results["parallel"]), ""]
     league = [r for n, r in sorted(results.items()) if n.startswith("league")]
