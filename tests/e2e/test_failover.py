@@ -267,24 +267,23 @@ def test_the_database_restarted_under_the_leader(pg_url: str, pg_server: PgServe
 
 
 def test_a_follower_restarted_while_the_leader_writes_catches_up(pg_url: str) -> None:
-    with two_instances(pg_url) as (a, b):
-        with AgvClient([a.url]) as agv:
-            agv.create_map({"id": MAP_ID, "grid": {"rows": SIZE, "cols": SIZE}})
-            for i in range(10):
+    with two_instances(pg_url) as (a, b), AgvClient([a.url]) as agv:
+        agv.create_map({"id": MAP_ID, "grid": {"rows": SIZE, "cols": SIZE}})
+        for i in range(10):
+            agv.create_hold(MAP_ID, f"crew-{i}", node=i + 1, start=float(i),
+                            end=float(i) + 1)
+        b.proc.send_signal(signal.SIGKILL)
+        b.proc.wait(timeout=30)
+        for i in range(10, 20):
+            agv.create_hold(MAP_ID, f"crew-{i}", node=i + 1, start=float(i),
+                            end=float(i) + 1)
+        with instance(pg_url) as again:
+            again.wait(60)
+            for i in range(20, 30):
                 agv.create_hold(MAP_ID, f"crew-{i}", node=i + 1, start=float(i),
                                 end=float(i) + 1)
-            b.proc.send_signal(signal.SIGKILL)
-            b.proc.wait(timeout=30)
-            for i in range(10, 20):
-                agv.create_hold(MAP_ID, f"crew-{i}", node=i + 1, start=float(i),
-                                end=float(i) + 1)
-            with instance(pg_url) as again:
-                again.wait(60)
-                for i in range(20, 30):
-                    agv.create_hold(MAP_ID, f"crew-{i}", node=i + 1, start=float(i),
-                                    end=float(i) + 1)
-                until(lambda: role(again.url) == "follower")
-                want = httpx.get(f"{a.url}/v1/maps/{MAP_ID}/reservations").json()
-                until(lambda: httpx.get(f"{again.url}/v1/maps/{MAP_ID}/reservations"
-                                        ).json() == want)
-                assert len(want["items"]) == 30
+            until(lambda: role(again.url) == "follower")
+            want = httpx.get(f"{a.url}/v1/maps/{MAP_ID}/reservations").json()
+            until(lambda: httpx.get(f"{again.url}/v1/maps/{MAP_ID}/reservations"
+                                    ).json() == want)
+            assert len(want["items"]) == 30
