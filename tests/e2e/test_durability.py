@@ -1,6 +1,7 @@
-"""Kill -9 in the middle of a burst: a real `agv-planner serve` with AGV_STATE_PATH, 6
-client threads committing routes (and holds) at once, the process killed with SIGKILL
-while they run, then started again on the same file. Every change that was answered is
+"""Kill -9 in the middle of a burst: a real `agv-planner serve` with AGV_STATE_PATH (and
+again with AGV_STATE_URL, a real PostgreSQL), 6 client threads committing routes (and
+holds) at once, the process killed with SIGKILL while they run, then started again on the
+same state. Every change that was answered is
 there exactly as answered; a change in flight is there wholly or not at all (a route with
 every one of its windows, or nothing of it); the independent checker finds no conflict;
 and the restarted service goes on planning around what it restored."""
@@ -34,11 +35,12 @@ def requests(seed: int = 9) -> list[dict[str, Any]]:
 
 
 @pytest.mark.slow
-def test_kill_9_loses_no_answered_change_and_half_writes_nothing(tmp_path: Path) -> None:
-    state = tmp_path / "state.db"
+def test_kill_9_loses_no_answered_change_and_half_writes_nothing(
+        state_store: dict[str, str]) -> None:
     port = free_port()
+    store = {f"AGV_{k.upper()}": v for k, v in state_store.items()}  # the file, or the URL
     env = server_env(AGV_PORT=str(port), AGV_HOST="127.0.0.1", AGV_LOG_LEVEL="warning",
-                     AGV_STATE_PATH=str(state), AGV_DEMO_MAP="false",
+                     **store, AGV_DEMO_MAP="false",
                      AGV_STATE_COMPACT_OPS="25",  # snapshots happen during the burst too
                      AGV_PLANNING_MAX_EXPANSIONS="5000", AGV_PLANNING_MAX_SECONDS="60")
     answered: dict[str, Any] = {}
