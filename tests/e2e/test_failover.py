@@ -167,7 +167,11 @@ def test_kill_9_of_the_leader_the_follower_takes_over(pg_url: str) -> None:
                     if i >= 2 and f"t{t}-{i - 2}" in committed:
                         old = f"t{t}-{i - 2}"
                         asked[(old, "route.released")] += 1
-                        c.release_route(MAP_ID, old)
+                        try:
+                            c.release_route(MAP_ID, old)
+                        except ApiError as e:  # done; its answer went with the leader
+                            assert e.kind == "idempotent-answer-lost", e
+                            unknown.append(old)
                         released.add(old)
                     count[0] += 1
                     if done.is_set():
