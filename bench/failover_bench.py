@@ -1,16 +1,17 @@
 """Issue 26, several instances on one database: failover time, and commits per second on
 PostgreSQL beside SQLite and memory.
 
-    .venv/bin/python bench/failover_bench.py [--kills 10] [--rounds 5] [--commits 150]
-                                             [--json out.json]
+    .venv/bin/python bench/failover_bench.py [--kills 10] [--freezes 3] [--rounds 5]
+                                             [--commits 150] [--json out.json]
 
 A real PostgreSQL server (Debian's binaries, started here as tests/support/postgres.py
 does) and two `agv-planner serve` processes on it. Each kill: SIGKILL of the leader, then
 one write (`POST …/reservations`) sent again and again to the follower until it is
 answered 201 — the failover time is from the kill to that answer — and the killed one
-started again as the next follower. Then the journal's cost: the whole API in process
-(TestClient, as bench/durability_bench.py) on the 8×8 demo map, each commit a `POST
-…/routes` and its `DELETE`, with the state in memory, in SQLite and in PostgreSQL (each
+started again as the next follower; then the same with the leader frozen (SIGSTOP: its
+sockets stay open, as on a machine that died without closing them). Then the journal's
+cost: the whole API in process (TestClient, as bench/durability_bench.py) on the 8×8 demo
+map, each commit a `POST …/routes` and its `DELETE`, with the state in memory, in SQLite and in PostgreSQL (each
 change one transaction, synchronous_commit on, on the same machine), the three
 alternating round by round. Goal (issue 26): failover p50 ≤ 2 s, max ≤ 5 s.
 """
@@ -39,6 +40,7 @@ from durability_bench import one_round  # noqa: E402
 from fastapi.testclient import TestClient  # noqa: E402
 
 from app.main import create_app  # noqa: E402
+from app.replica import STALE_S  # noqa: E402
 from app.settings import Settings  # noqa: E402
 from tests.support.postgres import PgServer, pg_bin  # noqa: E402
 from tests.support.serving import ServiceProcess, free_port  # noqa: E402
@@ -72,7 +74,9 @@ def wait_role(url: str, want: str, timeout: float = 60) -> None:
         time.sleep(0.05)
 
 
-def failovers(url: str, kills: int) -> list[float]:
+def failovers(url: str, kills: int, how: signal.Signals = signal.SIGKILL) -> list[float]:
+    """Seconds from each kill (or freeze: SIGSTOP, the sockets left open as on a dead
+    machine) of the leader to the first write the follower answered."""
     times: list[float] = []
     leader = instance(url)
     leader.wait(60)
@@ -87,7 +91,7 @@ def failovers(url: str, kills: int) -> list[float]:
             body = {"agv_id": f"crew-{k}", "node": 1 + k % 64, "start": 10.0 * k,
                     "end": 10.0 * k + 1}
             began = time.monotonic()
-            leader.proc.send_signal(signal.SIGKILL)
+            leader.proc.send_signal(how)
             while True:
                 try:
                     r = httpx.post(f"{follower.url}/v1/maps/m/reservations", json=body,
@@ -98,7 +102,8 @@ def failovers(url: str, kills: int) -> list[float]:
                     pass
                 time.sleep(0.01)
             times.append(time.monotonic() - began)
-            print(f"kill {k + 1}: {times[-1]:.2f} s", file=sys.stderr)
+            print(f"{how.name} {k + 1}: {times[-1]:.2f} s", file=sys.stderr)
+            leader.proc.send_signal(signal.SIGCONT)
             leader.stop()
             leader, follower = follower, instance(url)
             follower.wait(60)
@@ -137,6 +142,7 @@ def commit_rates(url: str, tmp: str, rounds: int, commits: int, seed: int
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--kills", type=int, default=10)
+    ap.add_argument("--freezes", type=int, default=3, help="leaders frozen (SIGSTOP)")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--commits", type=int, default=150, help="commits per round and store")
     ap.add_argument("--seed", type=int, default=26)
@@ -151,6 +157,7 @@ def main() -> None:
         server.init()
         server.start()
         times = failovers(server.database(), args.kills)
+        frozen = failovers(server.database(), args.freezes, signal.SIGSTOP)
         with tempfile.TemporaryDirectory() as tmp:
             rates = commit_rates(server.database(), tmp, args.rounds, args.commits,
                                  args.seed)
@@ -161,14 +168,18 @@ def main() -> None:
     p50, worst = statistics.median(times), max(times)
     print(f"failover over {len(times)} kills: p50 {p50:.2f} s, max {worst:.2f} s "
           "(goal ≤ 2 s, ≤ 5 s)")
+    if frozen:
+        print(f"frozen leader over {len(frozen)} freezes: p50 {statistics.median(frozen):.2f}"
+              f" s, max {max(frozen):.2f} s (its heartbeat {STALE_S:g} s old, then its "
+              "sessions ended)")
     print("| state | commits/s, median | min | max |")
     print("|---|---|---|---|")
     for m in rates:
         print(f"| {m} | {med[m]:.0f} | {min(rates[m]):.0f} | {max(rates[m]):.0f} |")
     out: dict[str, Any] = {"kills": len(times), "failover_s": times, "p50": p50,
                            "max": worst, "p50_ok": p50 <= 2.0, "max_ok": worst <= 5.0,
-                           "rounds": args.rounds, "commits": args.commits, "rates": rates,
-                           "median": med}
+                           "frozen_s": frozen, "rounds": args.rounds,
+                           "commits": args.commits, "rates": rates, "median": med}
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))
 

@@ -401,8 +401,9 @@ def sec_failover(r: dict[str, Any]) -> str:
         "the whole API in process (as durability above), each commit a `POST …/routes` and "
         f"its `DELETE`, {d['rounds']} rounds of {d['commits']} per store, alternating.\n",
         f"- failover: p50 **{f(d['p50'])} s**, max **{f(d['max'])} s** (goal ≤ 2 s: "
-        f"{'met' if d['p50_ok'] else 'missed'}; ≤ 5 s: {'met' if d['max_ok'] else 'missed'})"
-        "\n",
+        f"{'met' if d['p50_ok'] else 'missed'}; ≤ 5 s: {'met' if d['max_ok'] else 'missed'})",
+        f"- a frozen leader (SIGSTOP, {len(d.get('frozen_s', []))} times): max "
+        f"**{f(max(d.get('frozen_s') or [0.0]))} s**\n",
         _rates_table("state", "commits/s", d, ("memory", "sqlite", "postgresql")),
     ])
 
