@@ -11,9 +11,9 @@ answered 201 — the failover time is from the kill to that answer — and the k
 started again as the next follower; then the same with the leader frozen (SIGSTOP: its
 sockets stay open, as on a machine that died without closing them). Then the journal's
 cost: the whole API in process (TestClient, as bench/durability_bench.py) on the 8×8 demo
-map, each commit a `POST …/routes` and its `DELETE`, with the state in memory, in SQLite and in PostgreSQL (each
-change one transaction, synchronous_commit on, on the same machine), the three
-alternating round by round. Goal (issue 26): failover p50 ≤ 2 s, max ≤ 5 s.
+map, each commit a `POST …/routes` and its `DELETE`, with the state in memory, in SQLite
+and in PostgreSQL (each change one transaction, synchronous_commit on, on the same
+machine), the three alternating round by round. Goal (issue 26): failover p50 ≤ 2 s, max ≤ 5 s.
 """
 
 from __future__ import annotations
