@@ -80,12 +80,24 @@ def _reset(last_id: int, reason: str) -> ServerSentEvent:
     return ServerSentEvent(event="reset", id=str(last_id), raw_data=data.model_dump_json())
 
 
+#: How long a follower waits for events a client names but it has not applied yet.
+FOLLOWER_WAIT_S = 2.0
+
+
 async def event_stream(fleet: Fleet, streams: EventStreams, resume: int | None,
-                       keepalive: float) -> AsyncIterable[ServerSentEvent]:
+                       keepalive: float, follower: bool = False
+                       ) -> AsyncIterable[ServerSentEvent]:
     log = fleet.events
     sub = streams.subscribe(fleet.map_id, log)
     try:
         yield ServerSentEvent(comment=f"events of map {fleet.map_id}", retry=RETRY_MS)
+        if follower and resume is not None:
+            # A client coming from the leader may have seen events this follower has not
+            # applied yet: wait a moment for them rather than answer `reset`.
+            waited = 0.0
+            while log.last_id < resume and waited < FOLLOWER_WAIT_S:
+                await asyncio.sleep(0.05)
+                waited += 0.05
         last = log.last_id
         if resume is not None:
             missed = None if resume > last else log.since(resume)
@@ -153,5 +165,6 @@ async def stream_events(
 ) -> AsyncIterable[ServerSentEvent]:
     resume = last_event_id if last_event_id is not None else last_event_id_query
     async for item in event_stream(fleet, state.streams, resume,
-                                   state.settings.events_keepalive_seconds):
+                                   state.settings.events_keepalive_seconds,
+                                   follower=state.replica.role != "leader"):
         yield item
