@@ -1,7 +1,7 @@
-"""`Idempotency-Key` on POST: a retry with the same key and body replays the first answer
-and commits nothing twice (also after a restart, with AGV_STATE_PATH); another body is
-422; the same key while the first request runs is 409; keys are scoped by API key and
-path; 5xx answers are not kept; a change whose answer was lost is never done twice."""
+"""`Idempotency-Key` on every write (POST, PUT, PATCH, DELETE): a retry with the same key
+and body replays the first answer and commits nothing twice (also after a restart, with
+AGV_STATE_PATH); another body is 422; the same key while the first request runs is 409;
+keys are scoped by API key, method and path; 5xx answers are not kept; a change whose answer was lost is never done twice."""
 
 from __future__ import annotations
 
@@ -141,3 +141,21 @@ def test_a_bad_key_is_422(client: TestClient) -> None:
     r = client.post("/v1/maps/paper-8x8/routes", json=ROUTE,
                     headers={"Idempotency-Key": "x" * 300})
     assert "Idempotency-Key" in assert_problem(r, 422, "validation-error")["detail"]
+
+
+def test_put_patch_and_delete_take_a_key_too(client: TestClient) -> None:
+    """Every write method: a retried DELETE replays its 204 (not a 404), a PUT and a
+    PATCH their first answers; the method is part of the key's scope."""
+    assert client.post("/v1/maps/paper-8x8/routes", json=ROUTE).status_code == 201
+    key = {"Idempotency-Key": "delete-A"}
+    assert client.delete("/v1/maps/paper-8x8/routes/A", headers=key).status_code == 204
+    again = client.delete("/v1/maps/paper-8x8/routes/A", headers=key)
+    assert again.status_code == 204 and again.headers["Idempotent-Replayed"] == "true"
+    put = {"Idempotency-Key": "put-D"}
+    first = client.put("/v1/maps/paper-8x8/agvs/D", json={"node": 40}, headers=put)
+    assert first.status_code in (200, 201), first.text
+    replayed = client.put("/v1/maps/paper-8x8/agvs/D", json={"node": 40}, headers=put)
+    assert replayed.json() == first.json() and replayed.headers["Idempotent-Replayed"]
+    patched = client.patch("/v1/maps/paper-8x8/agvs/D", json={"movable": True},
+                           headers={"Idempotency-Key": "put-D"})  # same key, other method
+    assert patched.status_code == 200 and "Idempotent-Replayed" not in patched.headers
