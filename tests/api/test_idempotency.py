@@ -1,7 +1,8 @@
 """`Idempotency-Key` on every write (POST, PUT, PATCH, DELETE): a retry with the same key
 and body replays the first answer and commits nothing twice (also after a restart, with
 AGV_STATE_PATH); another body is 422; the same key while the first request runs is 409;
-keys are scoped by API key, method and path; 5xx answers are not kept; a change whose answer was lost is never done twice."""
+keys are scoped by API key, method and path; 5xx answers are not kept; a change whose
+answer was lost is never done twice."""
 
 from __future__ import annotations
 
