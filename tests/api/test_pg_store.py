@@ -106,3 +106,16 @@ def test_a_follower_app_applies_the_leaders_journal_and_redirects_writes(
         while b.get("/v1/maps/hall-a").status_code != 404:
             assert time.monotonic() < deadline
             time.sleep(0.05)
+
+
+def test_serve_stops_with_exit_code_2_when_the_database_is_unreachable() -> None:
+    import subprocess
+
+    from tests.support.apps import server_env
+
+    url = f"postgresql://agv@127.0.0.1:{free_port()}/agv"
+    done = subprocess.run(["agv-planner", "serve", "--port", str(free_port())],
+                          env=server_env(AGV_STATE_URL=url), capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2
+    assert f"cannot reach the state database {url}" in done.stderr
