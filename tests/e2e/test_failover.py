@@ -16,6 +16,7 @@ No timed assertions: every wait is for a state, with a generous deadline.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import random
 import signal
@@ -29,7 +30,7 @@ import httpx
 import psycopg
 import pytest
 
-from app.client import AgvClient, ApiError
+from app.client import AgvClient, ApiError, AsyncAgvClient
 from tests.e2e.test_durability import _check_conflicts
 from tests.support.postgres import PgServer
 from tests.support.serving import ServiceProcess, free_port
@@ -97,6 +98,14 @@ def test_a_follower_sends_writes_to_the_leader_and_serves_reads(pg_url: str) -> 
         until(lambda: httpx.get(f"{b.url}/v1/maps/{MAP_ID}/routes/A").status_code == 200)
         assert httpx.get(f"{b.url}/v1/maps/{MAP_ID}/routes/A").json() == \
             httpx.get(f"{a.url}/v1/maps/{MAP_ID}/routes/A").json()
+        # The async client the same way (the follower first: 307 to the leader).
+        async def hold() -> str:
+            async with AsyncAgvClient([b.url, a.url]) as agv:
+                return (await agv.create_hold(MAP_ID, "crew", node=5, start=0.0,
+                                              end=1.0)).id
+
+        held = asyncio.run(hold())
+        assert httpx.get(f"{a.url}/v1/maps/{MAP_ID}/reservations/{held}").status_code == 200
         metrics = httpx.get(f"{b.url}/metrics").text
         assert 'agv_role{role="follower"} 1.0' in metrics
         assert "agv_journal_lag_seconds" in metrics
