@@ -130,11 +130,14 @@ class Events:
             try:
                 with AgvClient(url, retry_for=0) as c:
                     self.connects += 1
-                    for event in c.stream_events(MAP_ID, last_event_id=last, timeout=5):
-                        if self.stop.is_set():
-                            return
-                        if event.id is not None:
-                            self.got.append((event.id, event.type, event.data))
+                    # Closed here, not by the garbage collector in some later test.
+                    with contextlib.closing(c.stream_events(MAP_ID, last_event_id=last,
+                                                            timeout=5)) as stream:
+                        for event in stream:
+                            if self.stop.is_set():
+                                return
+                            if event.id is not None:
+                                self.got.append((event.id, event.type, event.data))
             except (httpx.HTTPError, ApiError):
                 time.sleep(0.2)
 
@@ -213,6 +216,7 @@ def test_kill_9_of_the_leader_the_follower_takes_over(pg_url: str) -> None:
         until(lambda: any(e[2] and e[2].get("agv_id") == "last" for e in events.got
                           if isinstance(e[2], dict)))
         events.stop.set()
+        events.thread.join(timeout=30)
         # No gap, nothing twice: ids go 1, 2, 3, ... across the failover.
         ids = [e[0] for e in events.got]
         assert ids == list(range(ids[0], ids[0] + len(ids))), "a gap or a repeat"
