@@ -1,10 +1,12 @@
-"""`Idempotency-Key` on every POST: a retried request gets its first answer again and
-commits nothing twice (with AGV_STATE_PATH, also after a restart).
+"""`Idempotency-Key` on every write (`POST`, `PUT`, `PATCH`, `DELETE`): a retried request
+gets its first answer again and commits nothing twice (with AGV_STATE_PATH or AGV_STATE_URL,
+also after a restart, and with AGV_STATE_URL on whichever instance leads by then: the key
+is journaled with the change it made).
 
-Keys are scoped by the API key that sent them (a digest of it, never the key) and the
-path, and kept `ttl` seconds (AGV_IDEMPOTENCY_TTL_HOURS). The first request with a key runs
-and its answer is kept (2xx and 4xx: a 5xx, such as an exhausted planning budget, may be
-retried for real); the same key and body again replays that answer with
+Keys are scoped by the API key that sent them (a digest of it, never the key), the
+method and the path, and kept `ttl` seconds (AGV_IDEMPOTENCY_TTL_HOURS). The first request
+with a key runs and its answer is kept (2xx and 4xx: a 5xx, such as an exhausted planning
+budget, may be retried for real); the same key and body again replays that answer with
 `Idempotent-Replayed: true`; the same key with another body is `422`; the same key while
 the first request still runs is `409`. The first change a request makes records its key in
 the same transaction (storage.REQUEST_KEY), so even a service stopped between the change
@@ -14,6 +16,7 @@ and the kept answer never commits it twice: the retry then gets `409` saying so.
 from __future__ import annotations
 
 import hashlib
+import logging
 import threading
 import time
 from typing import Protocol
@@ -22,11 +25,14 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.api.errors import problem_response
 from app.api.logs import key_id
-from app.storage import REQUEST_KEY, StoredAnswer
+from app.storage import REQUEST_KEY, StoredAnswer, StoreFailed
 
 __all__ = ["AnswerStore", "IdempotencyMiddleware", "MemoryAnswers"]
 
+log = logging.getLogger("app.idempotency")
+
 HEADER = b"idempotency-key"
+_WRITES = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 _KEPT_HEADERS = (b"content-type", b"location", b"retry-after")
 _MAX_KEY = 255
 
@@ -66,7 +72,7 @@ class IdempotencyMiddleware:
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         headers = dict(scope.get("headers", [])) if scope["type"] == "http" else {}
         raw_key = headers.get(HEADER)
-        if scope.get("method") != "POST" or raw_key is None:
+        if scope.get("method") not in _WRITES or raw_key is None:
             await self.app(scope, receive, send)
             return
         path: str = scope.get("path", "")
@@ -78,7 +84,9 @@ class IdempotencyMiddleware:
             return
         messages, body = await _read_body(receive)
         digest = hashlib.sha256(body).hexdigest()
-        key = f"{key_id(headers.get(b'authorization', b''))}|{path}|{given}"
+        # The method is part of the scope: a PUT and a DELETE of one path are two requests.
+        method = scope.get("method", "")
+        key = f"{key_id(headers.get(b'authorization', b''))}|{method} {path}|{given}"
         now = time.time()
         with self._lock:  # (never held across an await: it is a thread lock)
             running = key in self._running
@@ -90,7 +98,12 @@ class IdempotencyMiddleware:
                 path)(scope, receive, send)
             return
         try:
-            stored = self.answers.answer(key)
+            try:
+                stored = self.answers.answer(key)
+            except StoreFailed as exc:  # the database is unreachable: nothing is done
+                await problem_response("state-store-failed", f"{exc}", 503, path, {
+                    "Retry-After": "1"})(scope, receive, send)
+                return
             if stored is not None and stored.created >= now - self.ttl:
                 await self._replay(stored, digest, path, scope, receive, send)
                 return
@@ -144,8 +157,12 @@ class IdempotencyMiddleware:
         finally:
             REQUEST_KEY.reset(token)
         if status < 500:
-            self.answers.keep_answer(key, StoredAnswer(digest, now, status, kept, bytes(body)),
-                                     now - self.ttl)
+            try:
+                self.answers.keep_answer(key, StoredAnswer(digest, now, status, kept,
+                                                           bytes(body)), now - self.ttl)
+            except StoreFailed as exc:
+                # Answered already; a retry gets 409 idempotent-answer-lost, never a redo.
+                log.warning("the answer to %s was not kept: %s", scope.get("path"), exc)
 
 
 async def _read_body(receive: Receive) -> tuple[list[Message], bytes]:
