@@ -265,6 +265,13 @@ def sec_batch(r: dict[str, Any]) -> str:
     ])
 
 
+def _tenths(curve: list[int]) -> str:
+    """Ten marks of a curve, evenly spaced (a 5,000-tick run's every 500th tick)."""
+    step = max(1, len(curve) // 10)
+    marks = curve[step - 1::step][:10]
+    return (f"every {step}00: " if step > 1 else "") + ", ".join(map(str, marks))
+
+
 def sec_league(runs: list[dict[str, Any]]) -> str:
     rows = []
     for r in runs:
@@ -280,7 +287,7 @@ def sec_league(runs: list[dict[str, Any]]) -> str:
         rows.append([
             Path(d["instance"]).stem, f"{ticks:,}", policy, f(int(d["tasks_finished"])),
             f(anchor), f(int(d["tasks_finished"]) / anchor) if anchor else "–",
-            ", ".join(map(str, d["curve"][:10])) + (" …" if len(d["curve"]) > 10 else ""),
+            _tenths(d["curve"]),
             d["conflicts"], d["deadlocks"], f"{d['routes_committed']:,}",
             f"{d['refusals_409']:,}", f"{d.get('made_way_routes', 0):,}",
             f"{d['release_wait_robot_ticks']:,}", f(d["wall_s"], 0)])
@@ -299,7 +306,7 @@ def sec_league(runs: list[dict[str, Any]]) -> str:
         "issue's goal: 1.5). Executed trajectories checked by tests/support/checker.py "
         "(clearance 0.5). *release wait*: robot-ticks waiting for a release.\n",
         table(["instance", "ticks", "policy", "tasks", "start-kit", "ratio",
-               "curve (every 100)", "conflicts", "deadlocks", "routes", "409s", "made way",
+               "curve (every 100 ticks)", "conflicts", "deadlocks", "routes", "409s", "made way",
                "release wait", "wall s"], rows),
     ])
 
