@@ -51,6 +51,15 @@ The adapter's policy (`--scheduler adapter`, the default and the calibrated one)
   with such a route is not free until its goal is reached; its own task stays (it gets
   a new route to its errand at a later point).
 
+The WMS's side, for throughput (`--scheduler hand-over`; the league's entries all have a
+scheduler of their own, and the service is not involved): before the adapter's choice at
+each planning point, a free robot standing on the first errand of a task that another
+robot holds but has no route for (refused, asking again) takes that task over, in place;
+the other robot chooses again. Most refusals name a robot still driving to the very
+cell (two tasks with an errand at one cell): when it gets there, the second task is done
+by it in place instead of by a robot driving there after it. The league lets a schedule
+re-assign a task whose first errand is not done; no task is split.
+
 Calibration (the service at commit 8708bb3, run from a worktree with `--server-dir`;
 warehouse_small_200, 1,000 ticks; the judge: 356 tasks, curve 110, 148, 191, 222, 238,
 269, 291, 311, 332, 356). What the README leaves open was settled by running each
@@ -374,7 +383,34 @@ class Adapter:
                 out.add(body.cell)
         return out
 
+    def hand_over(self, sim: LeagueSim, t: int) -> None:
+        """`hand-over`: a free robot standing on the first errand of a task that another
+        robot holds but is not driving to (refused, waiting to ask again) takes the task
+        over, in place; the other robot chooses again. The league's scheduler may change
+        the assignment of a task whose first errand is not done; the service is not
+        involved (the WMS's side)."""
+        waiting: dict[int, list[Body]] = {}
+        for body, a in zip(sim.bodies, self.agents, strict=True):
+            if body.task is not None and body.errand == 0 and not a.en_route \
+                    and body.kind is None:
+                cell = sim.errand_cell(body)
+                if cell is not None and cell != body.cell:
+                    waiting.setdefault(cell, []).append(body)
+        if not waiting:
+            return
+        for body, a in zip(sim.bodies, self.agents, strict=True):
+            if not self.free(body, a) or body.moving or not waiting.get(body.cell):
+                continue
+            holder = waiting[body.cell].pop(0)
+            task = sim.give_back(holder, counted=False)
+            sim.assign(body, task, t)
+            self.agents[holder.index].refusals = 0
+            a.avoid, a.refusals, a.assigned_at = None, 0, t
+            self.stats["handed_over"] += 1
+
     def planning_point(self, sim: LeagueSim, t: int) -> None:
+        if self.scheduler == "hand-over":
+            self.hand_over(sim, t)
         claimed = self.claimed(sim) if self.scheduler in ("free-goals", "prefer-free") \
             else set()
         for body, a in zip(sim.bodies, self.agents, strict=True):
@@ -569,6 +605,8 @@ def rules_label(readings: dict[str, str], make_way: bool, scheduler: str = "adap
                       "claims",
         "prefer-free": "nearest revealed task whose errand no route, task or (hold) robot "
                        "claims, else the nearest",
+        "hand-over": "a free robot on the errand of a task held by a robot with no route "
+                     "in progress takes it over; else the nearest revealed task",
     }[scheduler]
     return ("league (ticks; every action agentCounter ticks; planning points every "
             "agentCounter ticks; errands done at the end of the tick the robot stands on "
@@ -650,6 +688,7 @@ def play(inst: Instance, api: Api, *, ticks: int, seed: int | None = None,
         "delays_reported": ast["delays_reported"],
         "delay_model": delays.describe(),
         "made_way_routes": ast["made_way_routes"],
+        "tasks_handed_over": ast["handed_over"],
         "conflicts": checked["conflicts"], "conflicts_by_kind": checked["by_kind"],
         "conflict_examples": checked["examples"][:10],
         "kinematics_errors": checked["kinematics_errors"],
@@ -710,13 +749,17 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--instance", required=True, type=Path)
     parser.add_argument("--ticks", type=int, required=True)
-    parser.add_argument("--scheduler", choices=("adapter", "free-goals", "prefer-free"),
+    parser.add_argument("--scheduler",
+                        choices=("adapter", "free-goals", "prefer-free", "hand-over"),
                         default="adapter",
                         help="task choice: the league adapter's (nearest revealed task, "
                         "the calibrated one), or free-goals (the nearest whose first "
                         "errand no route in progress, no assigned task and, without "
                         "make-way, no robot holds: the WMS's side, not the service's), "
-                        "or prefer-free (that one where there is one, else the nearest)")
+                        "or prefer-free (that one where there is one, else the nearest), "
+                        "or hand-over (a free robot standing on the errand of a task "
+                        "another robot holds but has no route for takes it over; else "
+                        "the adapter's choice)")
     parser.add_argument("--seed", type=int, default=None,
                         help="delay generator seed (default: delayConfig's seed)")
     parser.add_argument("--p-delay", type=float, default=None,

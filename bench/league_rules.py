@@ -197,13 +197,16 @@ class LeagueSim:
         if self.inst.tasks[task][0] == body.cell and not body.moving:
             self.stats["errands_in_place"] += 1
 
-    def give_back(self, body: Body) -> int:
-        """The robot's task returns to the pool (at its end)."""
-        assert body.task is not None
+    def give_back(self, body: Body, *, counted: bool = True) -> int:
+        """The robot's task returns to the pool (at its end); its first errand must not
+        be done (the league keeps a task that is under way with its robot). `counted`
+        false: handed straight to another robot, not a give-back in the statistics."""
+        assert body.task is not None and body.errand == 0
         task = body.task
         self.pool.append(task)
         body.task, body.errand, body.assigned_tick = None, 0, None
-        self.stats["tasks_given_back"] += 1
+        if counted:
+            self.stats["tasks_given_back"] += 1
         return task
 
     def curve(self, every: int, ticks: int) -> list[int]:

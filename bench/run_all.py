@@ -38,9 +38,11 @@ LORR_2 = "bench/instances/warehouse-10-20-10-2-1_100/warehouse-10-20-10-2-1_100.
 #: with the league adapter's policy: what league.py's defaults are calibrated against.
 JUDGE = {"tasks": 356, "curve": [110, 148, 191, 222, 238, 269, 291, 311, 332, 356]}
 #: league.py's policy for throughput: the calibrated adapter's, with idle robots making way
-#: (the map's idle_agvs make_way, every robot movable). The WMS-side variants tried
-#: (--scheduler free-goals, --reading delay_until=null-clear) counted fewer: docs/benchmarks.md.
-BEST = ["--make-way"]
+#: (the map's idle_agvs make_way, every robot movable) and, on the WMS's side, a free robot
+#: standing on the errand of a task another robot holds but has no route for taking it over
+#: (--scheduler hand-over). The other WMS-side variants tried (--scheduler free-goals,
+#: prefer-free, --reading delay_until=null-clear) counted fewer: docs/benchmarks.md.
+BEST = ["--make-way", "--scheduler", "hand-over"]
 #: Tasks the LoRR start-kit's default planner finished on it (its `lifelong` binary, default
 #: time limits), by ticks: the anchor of ../shared/lorr/README.md.
 START_KIT = {1000: 523, 5000: 1984}

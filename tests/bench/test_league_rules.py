@@ -38,7 +38,7 @@ from tests.support.apps import make_app  # noqa: E402
 
 def write_instance(tmp: Path, rows: Sequence[str], starts: Sequence[int],
                    tasks: Sequence[Sequence[int]], counter: int = 2,
-                   p_delay: float = 0.0) -> Path:
+                   p_delay: float = 0.0, reveal: int = 1) -> Path:
     """A LoRR problem in its formats (0-based locations), with a comment line or two."""
     (tmp / "tiny.map").write_text(
         f"type octile\nheight {len(rows)}\nwidth {len(rows[0])}\nmap\n" + "\n".join(rows)
@@ -48,7 +48,7 @@ def write_instance(tmp: Path, rows: Sequence[str], starts: Sequence[int],
     (tmp / "tiny.tasks").write_text(
         f"{len(tasks)}\n" + "".join(",".join(map(str, t)) + "\n" for t in tasks))
     spec = {"mapFile": "tiny.map", "agentFile": "tiny.agents", "taskFile": "tiny.tasks",
-            "teamSize": len(starts), "numTasksReveal": 1, "agentCounter": counter,
+            "teamSize": len(starts), "numTasksReveal": reveal, "agentCounter": counter,
             "delayConfig": {"seed": 0, "minDelay": 1, "maxDelay": 5,
                             "eventModel": "bernoulli", "pDelay": p_delay,
                             "durationModel": "gaussian", "gaussMeanRatio": 0.5,
@@ -263,6 +263,30 @@ def test_the_adapter_with_in_place_errands(tmp_path: Path,
     assert res["finished_ticks"] == [0, 0, 3, 7]
     assert res["curve"] == [3, 4, 4]
     assert res["conflicts"] == 0
+
+
+@pytest.mark.parametrize("scheduler", ["adapter", "hand-over"])
+def test_a_free_robot_on_the_errand_takes_the_task_over(tmp_path: Path, api: Api,
+                                                          scheduler: str) -> None:
+    # A 1×12 corridor, K = 2, two tasks at 5, both revealed. Robot 0 at 0 takes task 0
+    # (five cells east: ticks 0-9, done at tick 9); robot 1 at 11 takes task 1, but its
+    # goal is held with no end by robot 0's route: refused at points 0, 2, 4 (given back
+    # at 4 and, the only task left, taken again at 6), 6, 8. At point 10 robot 0 stands
+    # free on 5. `hand-over`: it takes task 1 over, in place, done at tick 10. The
+    # adapter's own policy: robot 1 asks again, robot 0 makes way (a move east, ticks
+    # 10-11), robot 1 turns round (ticks 10-13) and drives six cells (ticks 14-25):
+    # done at tick 25.
+    path = write_instance(tmp_path, ["." * 12], [0, 11], [[5], [5]], counter=2, reveal=2)
+    res = play(load_instance(path), api, ticks=30, marks=10, make_way=True,
+               scheduler=scheduler)
+    assert res["conflicts"] == 0
+    assert res["refusals_409"] == 5 and res["tasks_given_back"] == 1
+    if scheduler == "hand-over":
+        assert res["finished_ticks"] == [9, 10]
+        assert res["tasks_handed_over"] == 1 and res["errands_in_place"] == 1
+    else:
+        assert res["finished_ticks"] == [9, 25]
+        assert res["tasks_handed_over"] == 0 and res["made_way_routes"] == 1
 
 
 class DelayedAdapter(Adapter):
