@@ -49,8 +49,8 @@ from app.core import (
     HeuristicCache,
     MapRegistry,
     PlanningBudget,
+    PlanningEngine,
     VehicleProfile,
-    engine,
     grid_map,
 )
 from app.core.journal import NO_JOURNAL, ReplayFailed
@@ -110,6 +110,7 @@ def _registry(settings: Settings) -> tuple[MapRegistry, JournalStore | None,
                               settings.planning_max_seconds),
         cache=HeuristicCache(max_bytes=settings.heuristic_cache_mb * 2**20),
         store=AuditJournal(store or NO_JOURNAL),
+        engine=PlanningEngine.named(settings.planning_engine),
     )
     records: list[MapRecord] = []
     if store is not None:
@@ -142,8 +143,6 @@ def _chain_shutdown_signals(on_signal: Callable[[], None]) -> None:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
-    if settings.planning_engine is not None:
-        engine.set_engine(settings.planning_engine)
     registry, store, records = _registry(settings)
     state = AppState(settings=settings, registry=registry)
 

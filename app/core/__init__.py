@@ -13,9 +13,10 @@
                 validated windows), environment.PlanRequest (what one request asks),
                 search.astar (the generic A*, hooks), search_stats (its statistics and
                 budget), sipp.SippEnvironment, paper.PaperEnvironment, heuristics
-                (HeuristicCache; ExactTable, CoordinateTable); engine: which SIPP
-                runs, the compiled one (native/, native_arrays) or sipp.py
-                (engine_choice: which one, a leaf every planner module may ask)
+                (HeuristicCache; ExactTable, CoordinateTable); engine.PlanningEngine:
+                which SIPP runs, the compiled one (native_search, the glue of native/;
+                native_arrays) or sipp.py — a value the registry hands each fleet and
+                the fleet puts in each PlanRequest, never a process-wide switch
     batches     batch.plan_batch (a wave of requests planned together on a scratch table,
                 the order changed priority-based-search style; Fleet.plan_batch commits)
     make way    make_way.plan_make_way (a request and the movable idle AGVs in its way,
@@ -58,6 +59,7 @@ from app.core.graph import GRID_HEADINGS, ArcSpec, NodeSpec, WarehouseMap
 from app.core.grids import grid_map, load_movingai, parse_movingai
 from app.core.heuristics import HEURISTICS, HeuristicCache
 from app.core.kinematics import VehicleProfile
+from app.core.engine import ENGINES, PlanningEngine
 from app.core.make_way import IDLE_AGVS, MakeWayPolicy
 from app.core.planner import ALGORITHMS, plan_route
 from app.core.registry import MapRegistry
@@ -67,6 +69,7 @@ from app.core.search_stats import PlanningBudget
 
 __all__ = [
     "ALGORITHMS",
+    "ENGINES",
     "GRID_HEADINGS",
     "HEURISTICS",
     "IDLE_AGVS",
@@ -93,6 +96,7 @@ __all__ = [
     "Planned",
     "PlanningBudget",
     "PlanningBudgetExceeded",
+    "PlanningEngine",
     "ReservationTable",
     "Route",
     "RouteRejected",

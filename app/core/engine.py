@@ -1,98 +1,81 @@
-"""Which SIPP runs, and the glue of the compiled one (native/, module app.core._engine).
+"""The planning engine: which search plans the default `sipp` algorithm, as a value.
 
-Two engines plan the default `sipp` algorithm, with the same result: `native`, the C++
-search of native/sipp.cpp (the default once built), and `python`, app/core/sipp.py over
-search.astar, kept as the reference the tests hold the native one to.
-`AGV_PLANNING_ENGINE=native|python` picks one at start, `use()` in code
-(engine_choice.py).
+Two engines plan `sipp`, with the same routes: `native`, the compiled search of
+native/sipp.cpp (native_search.py is its glue; the default where it is built), and
+`python`, app/core/sipp.py over search.astar, the reference the tests hold the native one
+to. An engine is chosen where the service is assembled — `MapRegistry(engine=…)`, from
+the setting `AGV_PLANNING_ENGINE=native|python` — and handed down: the registry gives it
+to each map's `Fleet`, the fleet puts it in every `PlanRequest`, and the planner and the
+heuristic cache read it there. Nothing in the core holds a process-wide choice, so two
+registries (or two fleets) with different engines run side by side in one process, which
+is how the tests compare them.
 
-A native request hands over arrays only: the map's and the profile's arc times (built once
-per map and profile, below), the heuristic table's typed arrays as they are, and the
-reservation table's flat copy (native_arrays.WindowArrays); the search runs with the GIL
-released and returns the route's steps and its statistics.
-
-The engine reads the reservation table's arrays in place while it searches, under a
-shared lock of the arrays' own (native/table.hpp) that every change takes exclusively:
-so the fleet can run the search outside its own lock (fleet.Fleet.plan) — reads and other
-searches go on meanwhile, changes wait for it — and commits only if nothing changed.
+An engine is a frozen value: what planning needs to know from it is derived from its name.
 """
 
 from __future__ import annotations
 
-import math
-import time
-from array import array
-from collections.abc import Sequence
-from typing import Any
+from dataclasses import dataclass
 
-try:
-    from app.core import _engine
-except ImportError:  # not built: the Python engine only
-    _engine = None  # type: ignore[assignment]
-from app.core.engine_choice import ENGINES, selected, set_engine, use
-from app.core.environment import PlanRequest
-from app.core.errors import PlanningBudgetExceeded
-from app.core.heuristics import CoordinateTable, ExactTable, HeuristicTable
-from app.core.native_arrays import map_arrays, native_built
-from app.core.route import Step
-from app.core.search import NoPath
-from app.core.search_stats import SearchStats
+from app.core.native_arrays import native_built
 
-__all__ = ["ENGINES", "native_built", "plan_native", "selected", "set_engine", "use"]
+__all__ = ["ENGINES", "PlanningEngine", "native_built"]
 
-_TIE_BUDGET = 2000  # search.astar's default
-_NO_COUNTS = array("H")
-_NO_VALUES = array("d")
-_NAN = math.nan
+#: The engines' names, the values `AGV_PLANNING_ENGINE` takes.
+ENGINES = ("native", "python")
 
 
-def _buffer(values: Sequence[float] | Sequence[int], code: str) -> array[Any]:
-    if isinstance(values, array) and values.typecode == code:
-        return values
-    return array(code, values)
+@dataclass(frozen=True, slots=True)
+class PlanningEngine:
+    """One of ENGINES (`native` only where the extension is built: ValueError else)."""
 
+    name: str
 
-# -- one request ------------------------------------------------------------------------
-def plan_native(request: PlanRequest, h: HeuristicTable, start_latest: float,
-                counter: SearchStats) -> list[Step]:
-    """The route's steps, as SippEnvironment.steps gives them for astar's path. Raises
-    NoPath, or PlanningBudgetExceeded (after the counter's probe, as a long Python search
-    would have run it); the counter gets the search's statistics."""
-    assert _engine is not None
-    native = request.table.native
-    assert native is not None, "the reservation table has no native arrays"
-    exact = h if isinstance(h, ExactTable) else None
-    nodes = h.nodes if isinstance(h, CoordinateTable) else _NO_VALUES
-    budget = counter.budget
-    heading = request.start_heading
-    status, steps, popped, expanded, generated, reopened = _engine.plan(
-        map_arrays(request.map, request.profile, request.lane_class), native.native,
-        _buffer(h.stop, "d"), _buffer(h.passing, "d"),
-        _NO_VALUES if exact is None else _buffer(exact.departure, "d"),
-        _buffer(nodes, "d"), _NO_COUNTS if exact is None else exact.stop_turns.flat,
-        request.start, request.goal, request.start_time,
-        _NAN if heading is None else heading,
-        start_latest, native.holder_index(request.agv_id),
-        budget.max_expansions,
-        budget.max_seconds - (time.perf_counter() - counter.started), _TIE_BUDGET,
-    )
-    # Run cursors are advanced, the rest expanded (as search.astar's hooks count them).
-    counter.expanded, counter.advanced = expanded, popped - expanded
-    counter.generated, counter.reopened = generated, reopened
-    if status != 0 and popped >= counter.probe_after and counter.probe is not None:
-        counter.probe()  # may end it as NoRoute: the goal is walled off for good
-    if status == 2:
-        elapsed = counter.elapsed_ms()
-        raise PlanningBudgetExceeded(
-            f"the search gave up after expanding {popped} states in {elapsed:.0f} ms "
-            f"(budget: {budget.max_expansions} states, {budget.max_seconds} s); "
-            "nothing was committed: try a later start time or another goal",
-            popped,
-            elapsed,
-        )
-    if status == 1:
-        raise NoPath
-    return [Step(node, atime, None if dtime != dtime else dtime, tnode,
-                 None if h_in != h_in else h_in, None if h_out != h_out else h_out,
-                 None if arc_in < 0 else arc_in)
-            for node, atime, dtime, tnode, h_in, h_out, arc_in in steps]
+    def __post_init__(self) -> None:
+        if self.name not in ENGINES:
+            raise ValueError(f"the planning engine must be one of {', '.join(ENGINES)}, "
+                             f"got {self.name!r}")
+        if self.name == "native" and not native_built():
+            raise ValueError("the native planning engine is not built (pip install the "
+                             "package)")
+
+    @classmethod
+    def native(cls) -> PlanningEngine:
+        return cls("native")
+
+    @classmethod
+    def python(cls) -> PlanningEngine:
+        return cls("python")
+
+    @classmethod
+    def default(cls) -> PlanningEngine:
+        """The compiled engine where it is built, else the Python one."""
+        return cls("native" if native_built() else "python")
+
+    @classmethod
+    def named(cls, name: str | None) -> PlanningEngine:
+        """The engine a setting names (None or empty: the default)."""
+        return cls(name.strip().lower()) if name and name.strip() else cls.default()
+
+    @property
+    def native_search(self) -> bool:
+        """Whether `sipp` runs the compiled search (native_search.plan_native), and a
+        planned route's windows pass the compiled conflict check before the Python one."""
+        return self.name == "native"
+
+    @property
+    def native_heuristics(self) -> bool:
+        """Whether the exact heuristic's tables come from the compiled Dijkstra rather
+        than scipy's (the same tables), and a map's arc arrays are built at registration."""
+        return self.name == "native"
+
+    @property
+    def plans_outside_lock(self) -> bool:
+        """Whether a fleet may run the search outside its lock: the compiled search reads
+        the table's window arrays under their own lock (native/table.hpp), so they cannot
+        change under it; the Python search reads the table's objects, and plans under the
+        fleet's lock."""
+        return self.native_search
+
+    def __str__(self) -> str:
+        return self.name

@@ -3,8 +3,9 @@ from (the request and the heuristic table of its goal)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from app.core.engine import PlanningEngine
 from app.core.execution import ExecutionModel
 from app.core.graph import WarehouseMap
 from app.core.heuristics import HeuristicTable
@@ -18,8 +19,10 @@ __all__ = ["PlanRequest", "RequestEnvironment"]
 class PlanRequest:
     """A vehicle `agv_id` stopped at `start` from `start_time`, heading `start_heading`
     (None: any), to park at `goal`, against the windows of `table` (its own excepted),
-    with windows timed by `execution`. `held_from`: where the AGV's window at its start
-    already begins (it stands there), None if it holds nothing there."""
+    with windows timed by `execution`, searched by `engine` (the fleet's; keyword-only,
+    and always given: nothing else says which engine plans). `held_from`: where the AGV's
+    window at its start already begins (it stands there), None if it holds nothing
+    there."""
 
     map: WarehouseMap
     profile: VehicleProfile
@@ -39,6 +42,7 @@ class PlanRequest:
     #: The profile again when it is the AGV's own rather than the map's (the route
     #: carries it), else None.
     vehicle: VehicleProfile | None = None
+    engine: PlanningEngine = field(kw_only=True)
 
 
 class RequestEnvironment:

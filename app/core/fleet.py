@@ -13,11 +13,12 @@ from collections.abc import Callable, Iterator
 from dataclasses import asdict, astuple, dataclass, replace
 from typing import Any, TypeVar
 
-from app.core import batch, engine
+from app.core import batch
 from app.core.checkpoint import Checkpoint
 from app.core.closures import Closure
 from app.core.conflicts import TIME_EPS
 from app.core.dispatch import Dispatcher, Wait
+from app.core.engine import PlanningEngine
 from app.core.environment import PlanRequest
 from app.core.errors import (
     AgvBound,
@@ -127,8 +128,11 @@ class Fleet(FleetClosures):
         stations: tuple[int, ...] = (),
         journal: Journal = NO_JOURNAL,
         make_way: MakeWayPolicy | None = None,
+        engine: PlanningEngine | None = None,
     ) -> None:
         self.map_id = map_id
+        #: Which search plans its requests (the registry's; default: native where built).
+        self.engine = engine or PlanningEngine.default()
         #: Nodes whose exact heuristic tables were built at registration (kept warm).
         self.stations = stations
         self.map = wmap
@@ -171,7 +175,7 @@ class Fleet(FleetClosures):
         self.dispatch = Dispatcher(wmap, self.execution, self.table, self.routes,
                                    self.events, lambda: self.map_time)
         self.dispatch.closures = self.closures
-        if engine.selected() == "native":
+        if self.engine.native_heuristics:
             # The engine's arrays of the map (its exact heuristic's graphs too) now, when
             # the map is registered, not inside its first route request (17 ms on a
             # 10k-cell map).
@@ -256,7 +260,7 @@ class Fleet(FleetClosures):
         # (its window arrays cannot change under it), and commits only if nothing changed
         # meanwhile; else it plans again, the last time under the lock: a stream of
         # changes cannot starve it. The Python search (the reference) plans under the lock.
-        tries = OPTIMISTIC_TRIES if algorithm == "sipp" and engine.selected() == "native" \
+        tries = OPTIMISTIC_TRIES if algorithm == "sipp" and self.engine.plans_outside_lock \
             else 0
         return self._optimistically(
             tries,
@@ -297,7 +301,7 @@ class Fleet(FleetClosures):
         batch.check_items(items)
         deadline = time.perf_counter() + max_seconds
         # As `plan`: search on a copy outside the lock, commit if nothing changed meanwhile.
-        tries = OPTIMISTIC_TRIES if engine.selected() == "native" else 0
+        tries = OPTIMISTIC_TRIES if self.engine.plans_outside_lock else 0
 
         def prepare() -> tuple[list[batch.Ask], ReservationTable, Dispatcher]:
             asks = self._batch_asks(items)
@@ -484,7 +488,8 @@ class Fleet(FleetClosures):
         own = self._own_profile(vehicle)
         return PlanRequest(self.map, own or self.profile, self.table,
                            self.dispatch.model_for(own), agv_id, s, g, t0, heading,
-                           algorithm, heuristic, held_from, self.lane_class(own), own)
+                           algorithm, heuristic, held_from, self.lane_class(own), own,
+                           engine=self.engine)
 
     # -- mixed fleets ------------------------------------------------------------------------
     def lane_class(self, vehicle: VehicleProfile | None) -> int:

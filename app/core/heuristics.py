@@ -27,7 +27,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from app.core.engine_choice import selected
+from app.core.engine import PlanningEngine
 from app.core.errors import InvalidMap
 from app.core.graph import WarehouseMap
 from app.core.kinematics import LENGTH_EPS, VehicleProfile, turn_angle
@@ -287,19 +287,17 @@ def _counts(values: np.ndarray) -> array[int]:
     return array("H", clipped.astype(np.uint16).tobytes())
 
 
-def _native() -> bool:
-    """Whether the native engine plans (then it builds the exact tables too)."""
-    return selected() == "native"
-
-
 def build_table(
     wmap: WarehouseMap,
     profile: VehicleProfile,
     name: str,
     target: int,
+    engine: PlanningEngine,
     exact_graph: _ExactGraph | None = None,
 ) -> HeuristicTable:
-    if name == "exact" and exact_graph is None and _native():
+    """The table of heuristic `name` to `target`; the exact one by the engine's Dijkstra
+    (the compiled one, or scipy's over `exact_graph`, made here if not given)."""
+    if name == "exact" and exact_graph is None and engine.native_heuristics:
         # The same Dijkstra compiled (native/exact.cpp): no scipy graph to build.
         stop_n, passing_n, departure_n, counts_n = exact_tables(wmap, profile, target)
         return ExactTable(name, "exact", target, stop_n, passing_n, departure_n,
@@ -351,17 +349,18 @@ class HeuristicCache:
     def __len__(self) -> int:
         return len(self._tables) + len(self._pinned)
 
-    def pin(self, wmap: WarehouseMap, profile: VehicleProfile, targets: Sequence[int]) -> None:
+    def pin(self, wmap: WarehouseMap, profile: VehicleProfile, targets: Sequence[int],
+            engine: PlanningEngine) -> None:
         """Build the exact tables of `targets` now and keep them until the map is forgotten
         (never evicted): a map's declared stations are warm from their first request.
         Raises InvalidMap when they would not fit in the cache's memory."""
         targets = sorted(set(targets))
         if not targets:
             return
-        graph = None if _native() else _ExactGraph(wmap, profile)
+        graph = None if engine.native_heuristics else _ExactGraph(wmap, profile)
         built: list[tuple[tuple[int, VehicleProfile, str, int], HeuristicTable]] = []
         for i, target in enumerate(targets):
-            table = build_table(wmap, profile, "exact", target, graph)
+            table = build_table(wmap, profile, "exact", target, engine, graph)
             if i == 0 and table.nbytes * len(targets) + self._pinned_bytes > self.max_bytes:
                 raise InvalidMap(
                     f"the exact tables of {len(targets)} stations would take about "
@@ -383,9 +382,11 @@ class HeuristicCache:
             self._evict()
 
     def get(
-        self, wmap: WarehouseMap, profile: VehicleProfile, name: str, target: int
+        self, wmap: WarehouseMap, profile: VehicleProfile, name: str, target: int,
+        engine: PlanningEngine,
     ) -> tuple[HeuristicTable, bool]:
-        """The table and whether it came from the cache (warm)."""
+        """The table and whether it came from the cache (warm); built by `engine` if not
+        (the engines' tables agree to 1e-9, test_native: a cached one serves either)."""
         key = (wmap.uid, profile, name, target)
         with self._lock:
             table = self._pinned.get(key)
@@ -399,11 +400,11 @@ class HeuristicCache:
                 return table, True
             self.misses += 1
             graph = self._graphs.get(key[:2]) if name == "exact" else None
-        if name == "exact" and graph is None and not _native():
+        if name == "exact" and graph is None and not engine.native_heuristics:
             graph = _ExactGraph(wmap, profile)
             with self._lock:
                 self._graphs[(wmap.uid, profile)] = graph
-        table = build_table(wmap, profile, name, target, graph)
+        table = build_table(wmap, profile, name, target, engine, graph)
         with self._lock:
             if key not in self._tables:
                 self._tables[key] = table

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from app.core import engine
+from app.core import native_search
 from app.core.conflicts import TIME_EPS
 from app.core.environment import PlanRequest
 from app.core.errors import InvalidRequest, NoRoute, RouteRejected, format_time
@@ -102,10 +102,10 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
         # searching every state first.
         raise NoRoute(_no_route_detail(request))
     counter = SearchStats(budget, probe)
-    table_h, warm = cache.get(wmap, request.profile, request.heuristic, goal)
+    table_h, warm = cache.get(wmap, request.profile, request.heuristic, goal, request.engine)
     try:
-        if request.algorithm == "sipp" and engine.selected() == "native":
-            steps = engine.plan_native(request, table_h, latest, counter)
+        if request.algorithm == "sipp" and request.engine.native_search:
+            steps = native_search.plan_native(request, table_h, latest, counter)
         elif request.algorithm == "sipp":
             sipp = SippEnvironment(request, table_h, latest)
             steps = sipp.steps(astar(sipp, counter))
@@ -123,7 +123,7 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
     # The compiled twin of the check first (no Python objects, GIL released); the Python
     # walk only words what it finds, or checks alone with the Python engine.
     first = (table.native.first_conflict_of(columns, agv_id)
-             if table.native is not None and engine.selected() == "native" else None)
+             if table.native is not None and request.engine.native_search else None)
     conflicts = [] if first == -1 else find_conflicts(wmap, table, planned.nodes,
                                                       planned.lanes, agv_id)
     if first is not None and first >= 0 and not conflicts:

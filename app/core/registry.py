@@ -1,5 +1,6 @@
 """The maps the service holds, each with its fleet. The registry's own lock guards only
-the dictionary: planning on one map never waits for another map."""
+the dictionary: planning on one map never waits for another map. The registry's planning
+engine (engine.PlanningEngine, chosen where the service is assembled) is every fleet's."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from functools import partial
 from typing import Any
 
 from app.core import replay
+from app.core.engine import PlanningEngine
 from app.core.errors import Conflict, InvalidMap, LimitReached, NotFound
 from app.core.execution import ExecutionModel
 from app.core.fleet import Fleet
@@ -34,6 +36,7 @@ class MapRegistry:
         cache: HeuristicCache | None = None,
         clock: Callable[[], float] = time.time,
         store: Store = NO_JOURNAL,
+        engine: PlanningEngine | None = None,
     ) -> None:
         self.max_maps = max_maps
         self.max_nodes = max_nodes
@@ -44,6 +47,8 @@ class MapRegistry:
         self.clock = clock
         #: Where every map's changes are recorded (memory only: nowhere).
         self.store = store
+        #: Which search plans on its maps (default: the compiled one where it is built).
+        self.engine = engine or PlanningEngine.default()
         self._fleets: dict[str, Fleet] = {}
         self._lock = threading.Lock()
         self._ids = itertools.count(1)
@@ -64,7 +69,7 @@ class MapRegistry:
         self.check_size(wmap.node_count)
         # Built before the map is added (and forgotten if adding fails): the map is never
         # there without its stations' tables.
-        self.cache.pin(wmap, profile, stations)
+        self.cache.pin(wmap, profile, stations, self.engine)
         try:
             return self._add(wmap, profile, map_id, execution, tuple(sorted(set(stations))),
                              make_way)
@@ -86,7 +91,7 @@ class MapRegistry:
                                    "limit", remedy="remove-a-map")
             fleet = Fleet(map_id, wmap, profile, self.cache, self.budget, self.max_agvs,
                           self.clock, execution=execution, stations=stations,
-                          journal=self.store, make_way=make_way)
+                          journal=self.store, make_way=make_way, engine=self.engine)
             # Recorded under the registry's lock: before any change of the new map.
             self.store.record(map_id, "map.add",
                               map_spec(map_id, wmap, profile, fleet.execution, stations,
@@ -135,10 +140,10 @@ class MapRegistry:
             try:
                 if snapshot is not None:
                     fleet = replay.restore(snapshot, self.cache, self.budget,
-                                           self.max_agvs, self.clock)
+                                           self.max_agvs, self.clock, engine=self.engine)
                 else:  # never snapshotted: from its registration on
                     fleet = replay.new_fleet(ops[0][1], self.cache, self.budget,
-                                             self.max_agvs, self.clock)
+                                             self.max_agvs, self.clock, engine=self.engine)
                     ops = ops[1:]
             except Exception as exc:
                 raise ReplayFailed(f"map {map_id!r} cannot be rebuilt: "
@@ -149,7 +154,7 @@ class MapRegistry:
                 except Exception as exc:
                     raise ReplayFailed(f"map {map_id!r}: operation {i + 1} ({op}) does "
                                        f"not replay: {type(exc).__name__}: {exc}") from exc
-            self.cache.pin(fleet.map, fleet.profile, fleet.stations)
+            self.cache.pin(fleet.map, fleet.profile, fleet.stations, self.engine)
             fleet.journal = self.store
             self.store.attach(map_id, partial(replay.capture, fleet))
             with self._lock:

@@ -14,6 +14,7 @@ from dataclasses import replace
 from typing import Any
 
 from app.core.dispatch import Dispatcher
+from app.core.engine import PlanningEngine
 from app.core.events import EventLog
 from app.core.fleet import UNSET, Fleet
 from app.core.heuristics import HeuristicCache
@@ -114,18 +115,21 @@ def capture(fleet: Fleet) -> FleetState:
 
 
 def new_fleet(spec: MapSpec, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
-              clock: Callable[[], float], journal: Journal = NO_JOURNAL) -> Fleet:
-    """An empty fleet on the map a spec describes (its `map.add`, or a snapshot's)."""
+              clock: Callable[[], float], journal: Journal = NO_JOURNAL,
+              engine: PlanningEngine | None = None) -> Fleet:
+    """An empty fleet on the map a spec describes (its `map.add`, or a snapshot's),
+    planning with `engine` (the registry's: an engine is no part of a map's state)."""
     wmap, profile, execution, stations = map_from_spec(spec)
     return Fleet(spec["id"], wmap, profile, cache, budget, max_agvs, clock,
                  execution=execution, stations=stations, journal=journal,
-                 make_way=make_way_from_spec(spec))
+                 make_way=make_way_from_spec(spec), engine=engine)
 
 
 def restore(state: FleetState, cache: HeuristicCache, budget: PlanningBudget, max_agvs: int,
-            clock: Callable[[], float], journal: Journal = NO_JOURNAL) -> Fleet:
+            clock: Callable[[], float], journal: Journal = NO_JOURNAL,
+            engine: PlanningEngine | None = None) -> Fleet:
     """A fleet with the state `capture` took (its map built anew from the spec)."""
-    fleet = new_fleet(state.spec, cache, budget, max_agvs, clock, journal)
+    fleet = new_fleet(state.spec, cache, budget, max_agvs, clock, journal, engine)
     wmap = fleet.map
     fleet.table = ReservationTable.restored(fleet.table.clearance, state.windows,
                                             state.next_window_id)
