@@ -35,6 +35,7 @@ from common import (
     MAPS,
     PLAN_ERRORS,
     PROFILE_S6,
+    PlanningEngine,
     engine_option,
     fmt,
     load,
@@ -67,8 +68,9 @@ def items_of(wmap: WarehouseMap, agents: list[tuple[int, int, int, int]]) -> lis
             for k, (sx, sy, gx, gy) in enumerate(agents)]
 
 
-def one_by_one(wmap: WarehouseMap, items: list[BatchItem]) -> dict[str, Any]:
-    fleet = new_fleet("one-by-one", wmap, PROFILE_S6)
+def one_by_one(wmap: WarehouseMap, items: list[BatchItem],
+               engine: PlanningEngine | None = None) -> dict[str, Any]:
+    fleet = new_fleet("one-by-one", wmap, PROFILE_S6, engine=engine)
     routes: list[Route] = []
     began = time.perf_counter()
     for it in items:
@@ -79,8 +81,9 @@ def one_by_one(wmap: WarehouseMap, items: list[BatchItem]) -> dict[str, Any]:
             "seconds": time.perf_counter() - began}
 
 
-def batch(wmap: WarehouseMap, items: list[BatchItem], seconds: float) -> dict[str, Any]:
-    fleet = new_fleet("batch", wmap, PROFILE_S6)
+def batch(wmap: WarehouseMap, items: list[BatchItem], seconds: float,
+          engine: PlanningEngine | None = None) -> dict[str, Any]:
+    fleet = new_fleet("batch", wmap, PROFILE_S6, engine=engine)
     began = time.perf_counter()
     out: dict[str, Any] = {"ok": False, "sum": None, "orders": None, "outcome": ""}
     try:
@@ -116,7 +119,8 @@ def main() -> None:
     ap.add_argument("--json")
     engine_option(ap)
     args = ap.parse_args()
-    engine_name = select_engine(args.engine)
+    engine = select_engine(args.engine)
+    engine_name = engine.name
     wmap = load(MAP)
     counts = [int(c) for c in args.counts.split(",")]
     scens = [int(s) for s in args.scens.split(",")]
@@ -127,8 +131,8 @@ def main() -> None:
         for s in scens:
             path = MAPS / "scen" / f"{MAP}-even-{s}.scen"
             items = items_of(wmap, scen_agents(path, n))
-            single = one_by_one(wmap, items)
-            together = batch(wmap, items, args.seconds)
+            single = one_by_one(wmap, items, engine)
+            together = batch(wmap, items, args.seconds, engine)
             runs.append({"agents": n, "scen": s, "one_by_one": single, "batch": together})
             ratio = common_ratio(together, single)
             print(f"n={n:3d} even-{s}: batch {together['outcome']:>18} "

@@ -27,6 +27,7 @@ from app.core import (  # noqa: E402
     NoRoute,
     PlanningBudget,
     PlanningBudgetExceeded,
+    PlanningEngine,
     RouteRejected,
     VehicleProfile,
     WarehouseMap,
@@ -44,11 +45,10 @@ def engine_option(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--engine", choices=engine.ENGINES, default=None)
 
 
-def select_engine(name: str | None) -> str:
-    """Switch to the engine asked for (if any); the one that runs."""
-    if name:
-        engine.set_engine(name)
-    return engine.selected()
+def select_engine(name: str | None) -> PlanningEngine:
+    """The engine asked for (else AGV_PLANNING_ENGINE, else the default): the benchmark
+    hands it to the fleets it makes (new_fleet's `engine`)."""
+    return PlanningEngine.named(name or os.environ.get("AGV_PLANNING_ENGINE"))
 HEURISTIC_ORDER = ("exact", "paper", "manhattan", "euclidean")
 HEADINGS = ("N", "E", "S", "W")
 
@@ -202,9 +202,10 @@ def peak_rss_mib() -> float:
 
 # -- fleets ----------------------------------------------------------------------------------
 def new_fleet(name: str, wmap: WarehouseMap, profile: VehicleProfile,
-              cache: HeuristicCache | None = None) -> Fleet:
+              cache: HeuristicCache | None = None, engine: PlanningEngine | None = None
+              ) -> Fleet:
     return Fleet(name, wmap, profile, cache if cache is not None else HeuristicCache(), BIG_BUDGET,
-                 max_agvs=100_000, clock=lambda: 0.0)
+                 max_agvs=100_000, clock=lambda: 0.0, engine=engine)
 
 
 @dataclass

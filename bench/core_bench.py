@@ -31,6 +31,7 @@ from common import (
     PROFILE_REF,
     PROFILE_S6,
     HeuristicCache,
+    PlanningEngine,
     commit_background,
     engine_option,
     fmt,
@@ -54,7 +55,8 @@ TARGET_WARM_P50_MS = 2.0
 
 
 def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
-            limits: dict[str, int] | None = None) -> dict[str, Any]:
+            limits: dict[str, int] | None = None, engine: PlanningEngine | None = None
+            ) -> dict[str, Any]:
     need_map(MAP)
     limits = limits or {}
     wmap = load(MAP)
@@ -63,7 +65,7 @@ def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
     pool = stations(wmap, 200, rng)
     station_set = set(pool)
     starts = [n for n in wmap.node_ids if n not in station_set]
-    fleet = new_fleet("core-bench", wmap, profile)
+    fleet = new_fleet("core-bench", wmap, profile, engine=engine)
     goals = list(pool)
     bg = commit_background(fleet, agvs, rng, list(starts), goals)
     free_stations = list(goals)  # commit_background removed the ones now parked at
@@ -72,7 +74,7 @@ def traffic(agvs: int = 100, queries: int = 60, seed: int = 7,
     # is per map and profile, not per station).
     cache = HeuristicCache()
     graph_t0 = time.perf_counter()
-    cache.get(wmap, profile, "exact", wmap.index(starts[0]))
+    cache.get(wmap, profile, "exact", wmap.index(starts[0]), fleet.engine)
     graph_ms = (time.perf_counter() - graph_t0) * 1000
     fleet.cache = cache
     horizon = 0.5 * agvs
@@ -192,14 +194,14 @@ def print_traffic(res: dict[str, Any]) -> None:
           f"{res['agvs']} routes = {res['checkpoint_to_warm_plan']:.3f} × the warm plan's p50")
 
 
-def empty(pairs: int = 150, seed: int = 1, limits: dict[str, int] | None = None
-          ) -> dict[str, Any]:
+def empty(pairs: int = 150, seed: int = 1, limits: dict[str, int] | None = None,
+          engine: PlanningEngine | None = None) -> dict[str, Any]:
     from heuristics_bench import draw_pairs, print_table, sweep
 
     need_map(MAP)
     wmap = load(MAP)
     drawn = draw_pairs(wmap, pairs, random.Random(f"{seed}-{MAP}"))
-    res = sweep(wmap, PROFILE_REF, drawn, limits=limits)
+    res = sweep(wmap, PROFILE_REF, drawn, limits=limits, engine=engine)
     res["map"] = MAP
     print_table(f"{MAP} (§6 reference mode)", res)
     print("§6 reference (plain A* over (node, heading), one-arc moves): about 3300 "
@@ -222,11 +224,11 @@ def main() -> None:
     ran = select_engine(args.engine)
     limits = {k: int(v) for k, v in (item.split("=") for item in args.limit)}
     if args.empty:
-        res = empty(args.pairs, 1, limits)
+        res = empty(args.pairs, 1, limits, ran)
     else:
-        res = traffic(args.agvs, args.queries, args.seed, limits)
+        res = traffic(args.agvs, args.queries, args.seed, limits, ran)
         print_traffic(res)
-    write_json(args.json, {**res, "engine": ran})
+    write_json(args.json, {**res, "engine": ran.name})
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from common import (
     PLAN_ERRORS,
     PROFILE_REF,
     HeuristicCache,
+    PlanningEngine,
     VehicleProfile,
     WarehouseMap,
     fmt,
@@ -45,6 +46,7 @@ def sweep(
     heuristics: tuple[str, ...] = HEURISTIC_ORDER,
     warm: bool = True,
     limits: dict[str, int] | None = None,
+    engine: PlanningEngine | None = None,
 ) -> dict[str, Any]:
     """Plan every (start, goal, heading) with every heuristic on an empty map (dry run).
     With `warm`, each heuristic's table is built before the timed plan, so the times are
@@ -52,7 +54,7 @@ def sweep(
     so many pairs (a slow one, to keep the run short; the table says n)."""
     limits = limits or {}
     cache = HeuristicCache(max_bytes=2**40)
-    fleet = new_fleet("sweep", wmap, profile, cache)
+    fleet = new_fleet("sweep", wmap, profile, cache, engine)
     rows: dict[str, dict[str, list[float]]] = {
         h: {"expanded": [], "generated": [], "ms": [], "arrival": []} for h in heuristics
     }
@@ -67,7 +69,7 @@ def sweep(
                 continue
             if warm:
                 t0 = time.perf_counter()
-                cache.get(wmap, profile, h, wmap.index(goal))
+                cache.get(wmap, profile, h, wmap.index(goal), fleet.engine)
                 build_ms[h].append((time.perf_counter() - t0) * 1000)
             t0 = time.perf_counter()
             try:

@@ -79,11 +79,11 @@ def main() -> None:
     rng = random.Random(args.seed)
     pool = stations(wmap, 200, rng)
     starts = [n for n in wmap.node_ids if n not in set(pool)]
-    fleet = new_fleet("parallel-bench", wmap, PROFILE_S6)
+    fleet = new_fleet("parallel-bench", wmap, PROFILE_S6, engine=ran)
     goals = list(pool)
     commit_background(fleet, args.agvs, rng, list(starts), goals)
     for goal in goals:  # warm: the tables are not what is measured
-        fleet.cache.get(wmap, PROFILE_S6, "exact", wmap.index(goal))
+        fleet.cache.get(wmap, PROFILE_S6, "exact", wmap.index(goal), ran)
     horizon = 0.5 * args.agvs
     rates: dict[int, list[float]] = {1: [], 2: []}
     for r in range(args.rounds):
@@ -98,7 +98,7 @@ def main() -> None:
     for k in (1, 2):
         print(f"| {k} | {med[k]:.0f} | {min(rates[k]):.0f} | {max(rates[k]):.0f} |")
     print(f"two / one = {ratio:.2f} (goal ≥ {TARGET})")
-    write_json(args.json, {"engine": ran, "agvs": args.agvs, "rounds": args.rounds,
+    write_json(args.json, {"engine": ran.name, "agvs": args.agvs, "rounds": args.rounds,
                            "seconds": args.seconds, "rates": rates, "median": med,
                            "ratio": ratio, "target": TARGET, "ok": ratio >= TARGET})
 

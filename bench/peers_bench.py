@@ -38,6 +38,7 @@ from common import (
     PROFILE_UNIT,
     ROOT,
     PlanningBudget,
+    PlanningEngine,
     cells_to_map,
     engine_option,
     fmt,
@@ -91,11 +92,11 @@ def scen_agents(path: Path, count: int) -> list[list[int]]:
     return agents[:count]
 
 
-def ours(rows: list[str], agents: list[list[int]], horizon: int, heuristic: str
-         ) -> dict[str, Any]:
+def ours(rows: list[str], agents: list[list[int]], horizon: int, heuristic: str,
+         engine: PlanningEngine | None = None) -> dict[str, Any]:
     wmap = cells_to_map(rows)
     cols = len(rows[0])
-    fleet = new_fleet("peers", wmap, PROFILE_UNIT)
+    fleet = new_fleet("peers", wmap, PROFILE_UNIT, engine=engine)
     fleet.budget = OURS_BUDGET
     lengths: list[int | None] = []
     ms: list[float] = []
@@ -133,10 +134,10 @@ def ours(rows: list[str], agents: list[list[int]], horizon: int, heuristic: str
 
 
 def compare(name: str, rows: list[str], agents: list[list[int]], horizon: int,
-            py: Path) -> dict[str, Any]:
+            py: Path, engine: PlanningEngine | None = None) -> dict[str, Any]:
     runs: dict[str, dict[str, Any]] = {}
     began = time.perf_counter()
-    runs["ours (exact)"] = ours(rows, agents, horizon, "exact")
+    runs["ours (exact)"] = ours(rows, agents, horizon, "exact", engine)
     ours_s = time.perf_counter() - began
     spec = {"rows": rows, "agents": agents, "horizon": horizon,
             "ours": runs["ours (exact)"]["paths"]}
@@ -188,7 +189,8 @@ def compare(name: str, rows: list[str], agents: list[list[int]], horizon: int,
     return out
 
 
-def run(counts: list[int], horizon: int, seed: int = 3) -> dict[str, Any]:
+def run(counts: list[int], horizon: int, seed: int = 3,
+        engine: PlanningEngine | None = None) -> dict[str, Any]:
     py, setup_s = ensure_venv()
     out: dict[str, Any] = {"profile": profile_text(PROFILE_UNIT), "venv_setup_s": setup_s,
                            "results": []}
@@ -203,7 +205,7 @@ def run(counts: list[int], horizon: int, seed: int = 3) -> dict[str, Any]:
         print("SKIP warehouse-10-20-10-2-1: map or scen file absent")
     for name, rows, agents in sources:
         for count in counts:
-            out["results"].append(compare(name, rows, agents[:count], horizon, py))
+            out["results"].append(compare(name, rows, agents[:count], horizon, py, engine))
     return out
 
 
@@ -215,8 +217,8 @@ def main() -> None:
     engine_option(ap)
     args = ap.parse_args()
     ran = select_engine(args.engine)
-    res = run([int(x) for x in args.counts.split(",")], args.horizon)
-    write_json(args.json, {**res, "engine": ran})
+    res = run([int(x) for x in args.counts.split(",")], args.horizon, engine=ran)
+    write_json(args.json, {**res, "engine": ran.name})
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ from common import (
     PLAN_ERRORS,
     PROFILE_S6,
     Background,
+    PlanningEngine,
     WarehouseMap,
     cells_to_map,
     commit_background,
@@ -66,7 +67,8 @@ def draw_cells(wmap: WarehouseMap, rng: random.Random) -> tuple[list[int], list[
     return park[:200], park[200:], [n for n in wmap.node_ids if n not in taken]
 
 
-def run(levels: list[int], queries: int, seed: int = 11) -> dict[str, Any]:
+def run(levels: list[int], queries: int, seed: int = 11,
+        engine: PlanningEngine | None = None) -> dict[str, Any]:
     rss0 = rss_mib()
     t0 = time.perf_counter()
     wmap = scale_map()
@@ -74,7 +76,8 @@ def run(levels: list[int], queries: int, seed: int = 11) -> dict[str, Any]:
     rss_map = rss_mib()
     rng = random.Random(seed)
     pool, parking, starts = draw_cells(wmap, rng)
-    fleet = new_fleet("scale", wmap, PROFILE_S6)  # the default HeuristicCache (256 MiB)
+    # The default HeuristicCache (256 MiB).
+    fleet = new_fleet("scale", wmap, PROFILE_S6, engine=engine)
     bg = Background()
     out_levels = []
     for level in levels:
@@ -154,8 +157,8 @@ def main() -> None:
     engine_option(ap)
     args = ap.parse_args()
     ran = select_engine(args.engine)
-    res = run([int(x) for x in args.levels.split(",")], args.queries, args.seed)
-    write_json(args.json, {**res, "engine": ran})
+    res = run([int(x) for x in args.levels.split(",")], args.queries, args.seed, ran)
+    write_json(args.json, {**res, "engine": ran.name})
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@
 """
 
 from app.core import engine
+from app.core.engine import ENGINES, PlanningEngine
 from app.core.errors import (
     AgvBound,
     Conflict,
@@ -59,7 +60,6 @@ from app.core.graph import GRID_HEADINGS, ArcSpec, NodeSpec, WarehouseMap
 from app.core.grids import grid_map, load_movingai, parse_movingai
 from app.core.heuristics import HEURISTICS, HeuristicCache
 from app.core.kinematics import VehicleProfile
-from app.core.engine import ENGINES, PlanningEngine
 from app.core.make_way import IDLE_AGVS, MakeWayPolicy
 from app.core.planner import ALGORITHMS, plan_route
 from app.core.registry import MapRegistry

@@ -1,5 +1,6 @@
-"""The compiled planning engine (native/, app.core.engine) against the Python SIPP, its
-reference: on random instances (the property generators of test_properties: random grids,
+"""The compiled planning engine (native/, app.core.native_search) against the Python SIPP,
+its reference, each a fleet of its own (the same state, another PlanningEngine): on random
+instances (the property generators of test_properties: random grids,
 blocked nodes, one-way and cut arcs, corridors with sidings, idle AGVs, holds, committed
 routes; both profiles; every heuristic) both give the same arrival, both routes pass the
 independent checker, and both refuse the same requests. Also: the extension is really
@@ -23,18 +24,22 @@ from hypothesis import strategies as st
 from app.core import (
     HEURISTICS,
     CoreError,
+    Fleet,
     HeuristicCache,
     NoRoute,
     PlanningBudget,
     PlanningBudgetExceeded,
+    PlanningEngine,
     Route,
     VehicleProfile,
     engine,
     grid_map,
+    native_search,
+    replay,
 )
 from app.core.environment import PlanRequest
 from app.core.execution import ExecutionModel
-from app.core.heuristics import ExactTable, _ExactGraph, build_table
+from app.core.heuristics import ExactTable, build_table
 from app.core.planner import plan_route
 from app.core.reservations import LaneWindow, NodeWindow, ReservationTable
 from app.core.search import NoPath
@@ -57,6 +62,24 @@ def test_the_install_built_the_extension() -> None:
     assert _engine.__file__ is not None and _engine.__file__.endswith(".so")
     assert engine.native_built()
     assert engine.ENGINES == ("native", "python")
+    assert PlanningEngine.default() == PlanningEngine.native()
+
+
+def test_an_engine_is_named_by_the_setting() -> None:
+    assert PlanningEngine.named(None) == PlanningEngine.named("") == PlanningEngine.default()
+    assert PlanningEngine.named(" Python ").name == "python"
+    assert not PlanningEngine.python().native_search
+    assert not PlanningEngine.python().plans_outside_lock
+    assert PlanningEngine.native().native_search and PlanningEngine.native().native_heuristics
+    with pytest.raises(ValueError, match="must be one of"):
+        PlanningEngine.named("cuda")
+
+
+def _twin(fl: Fleet, engine: PlanningEngine) -> Fleet:
+    """A fleet in the same state (snapshot and restore) planning with another engine; the
+    same heuristic cache, as one fleet asked with each engine in turn would have."""
+    return replay.restore(replay.capture(fl), fl.cache, fl.budget, fl.max_agvs, fl.clock,
+                          engine=engine)
 
 
 def _outcome(fl_plan: object) -> Route | str:
@@ -84,12 +107,13 @@ def test_native_and_python_engines_agree(inst: Instance, heuristic: str) -> None
     note(repr(inst))
     b = build(inst)
     fl = b.fl
+    assert fl.engine == PlanningEngine.native()
+    fleets = {"native": fl, "python": _twin(fl, PlanningEngine.python())}
     outcome: dict[str, Route | str] = {}
-    for name in engine.ENGINES:
-        with engine.use(name):
-            outcome[name] = _outcome(lambda: fl.plan(PLANNED, b.start, b.goal, b.start_time,
-                                                     b.heading, heuristic=heuristic,
-                                                     dry_run=True))
+    for name, one in fleets.items():
+        outcome[name] = _outcome(lambda one=one: one.plan(PLANNED, b.start, b.goal,
+                                                          b.start_time, b.heading,
+                                                          heuristic=heuristic, dry_run=True))
     native, python = outcome["native"], outcome["python"]
     STATS["instances compared"] += 1
     if isinstance(python, str) or isinstance(native, str):
@@ -202,14 +226,14 @@ def test_budget_and_refusal_are_the_python_engines() -> None:
     profile = VehicleProfile()
     results = {}
     for name in engine.ENGINES:
-        with engine.use(name):
-            table = ReservationTable(profile.clearance)
-            with pytest.raises(PlanningBudgetExceeded) as exc:
-                plan_route(PlanRequest(wmap, profile, table,
-                                       ExecutionModel.build("timetable", profile), "X", 0,
-                                       899, 0.0, heuristic="euclidean"),
-                           HeuristicCache(), PlanningBudget(5, 5.0))
-            results[name] = exc.value.args[0].split(" in ")[0]
+        table = ReservationTable(profile.clearance)
+        with pytest.raises(PlanningBudgetExceeded) as exc:
+            plan_route(PlanRequest(wmap, profile, table,
+                                   ExecutionModel.build("timetable", profile), "X", 0,
+                                   899, 0.0, heuristic="euclidean",
+                                   engine=PlanningEngine(name)),
+                       HeuristicCache(), PlanningBudget(5, 5.0))
+        results[name] = exc.value.args[0].split(" in ")[0]
     assert results["native"] == results["python"]
 
 
@@ -224,7 +248,7 @@ def test_the_search_releases_the_gil() -> None:
     # Hold the goal's neighbours for good from the start: no route, after the whole grid.
     for node in (goal - 1, goal - side):
         table.add(NodeWindow(table.next_id(), "hold", "H", node, -math.inf, math.inf))
-    h = build_table(wmap, profile, "euclidean", goal)
+    h = build_table(wmap, profile, "euclidean", goal, PlanningEngine.native())
     assert h.stop
     counted: list[int] = []
     stop = threading.Event()
@@ -242,12 +266,12 @@ def test_the_search_releases_the_gil() -> None:
     try:
         time.sleep(0.05)
         request = PlanRequest(wmap, profile, table, ExecutionModel.build("timetable", profile),
-                              "X", 0, goal, 0.0)
+                              "X", 0, goal, 0.0, engine=PlanningEngine.native())
         before = len(counted)
         began = time.perf_counter()
         with pytest.raises(NoPath):
-            engine.plan_native(request, h, math.inf,
-                               SearchStats(PlanningBudget(10**7, 60.0)))
+            native_search.plan_native(request, h, math.inf,
+                                      SearchStats(PlanningBudget(10**7, 60.0)))
         seconds = time.perf_counter() - began
         during = len(counted) - before
     finally:
@@ -266,8 +290,8 @@ def test_exact_tables_match_scipys(spec: MapSpec, profile: str, data: st.DataObj
     wmap = spec.build()
     prof = PROFILES[profile]
     target = data.draw(st.integers(0, wmap.node_count - 1))
-    scipy_table = build_table(wmap, prof, "exact", target, _ExactGraph(wmap, prof))
-    native_table = build_table(wmap, prof, "exact", target)
+    scipy_table = build_table(wmap, prof, "exact", target, PlanningEngine.python())
+    native_table = build_table(wmap, prof, "exact", target, PlanningEngine.native())
     assert isinstance(native_table, ExactTable) and isinstance(scipy_table, ExactTable)
     for field in ("stop", "passing", "departure"):
         ours, theirs = getattr(native_table, field), getattr(scipy_table, field)

@@ -16,12 +16,13 @@ from app.core import (
     HeuristicCache,
     NoRoute,
     PlanningBudget,
+    PlanningEngine,
     VehicleProfile,
     engine,
     grid_map,
 )
 from app.core import planner as planner_module
-from tests.support.core_helpers import fleet, independent_check
+from tests.support.core_helpers import PAPER_PROFILE, fleet, independent_check
 
 pytestmark = pytest.mark.skipif(not engine.native_built(), reason="native engine not built")
 SIDE = 300
@@ -119,7 +120,8 @@ def test_a_stream_of_changes_cannot_starve_a_search(monkeypatch: pytest.MonkeyPa
 
 
 def test_the_python_engine_plans_under_the_lock(monkeypatch: pytest.MonkeyPatch) -> None:
-    fl = fleet()
+    fl = Fleet("test", grid_map(8, 8), PAPER_PROFILE, HeuristicCache(),
+               engine=PlanningEngine.python())
     seen: list[bool] = []
     real = planner_module.plan_route
 
@@ -128,6 +130,5 @@ def test_the_python_engine_plans_under_the_lock(monkeypatch: pytest.MonkeyPatch)
         return real(request, cache, budget)
 
     monkeypatch.setattr("app.core.fleet.plan_route", watch)
-    with engine.use("python"):
-        fl.plan("A", 1, 8, 0.0)
+    fl.plan("A", 1, 8, 0.0)
     assert seen == [True]

@@ -38,6 +38,7 @@ from app.core import (
     HeuristicCache,
     MakeWayPolicy,
     NoRoute,
+    PlanningEngine,
     Route,
     WarehouseMap,
     grid_map,
@@ -493,7 +494,8 @@ def test_heuristic_cache_survives_a_reused_map_id() -> None:
     for _ in range(1000):
         a = grid_map(3, 3, one_way_arcs=[(1, 2)])
         freed = id(a)
-        cache.get(a, PAPER_PROFILE, "exact", a.index(1))  # map a's table for target 1
+        # Map a's table for target 1.
+        cache.get(a, PAPER_PROFILE, "exact", a.index(1), PlanningEngine.default())
         del a  # freed at once (refcount): its id may be handed out again
         b = copy.copy(b_map)  # another map object with b_map's layout
         if id(b) == freed:

@@ -6,11 +6,12 @@ import math
 
 import pytest
 
-from app.core import HeuristicCache, VehicleProfile
+from app.core import HeuristicCache, PlanningEngine, VehicleProfile
 from app.core.heuristics import build_table
 from tests.support.core_helpers import PAPER_PROFILE, fleet, paper_grid
 
 GRID = paper_grid()
+ENGINE = PlanningEngine.default()
 
 
 def test_arc_times() -> None:
@@ -51,25 +52,25 @@ def test_corner_to_corner_free_heading_one_turn() -> None:
 
 def test_paper_heuristic_without_turn_terms() -> None:
     p0 = VehicleProfile(1.0, None, None, 0.0, 0.5)
-    table = build_table(GRID, p0, "paper", GRID.index(8))
+    table = build_table(GRID, p0, "paper", GRID.index(8), ENGINE)
     assert [table.nodes[GRID.index(n)] for n in (1, 44, 30, 47)] == pytest.approx([7, 9, 5, 6])
 
 
 def test_euclidean_heuristic() -> None:
     p0 = VehicleProfile(1.0, None, None, 0.0, 0.5)
-    table = build_table(GRID, p0, "euclidean", GRID.index(8))
+    table = build_table(GRID, p0, "euclidean", GRID.index(8), ENGINE)
     values = [table.nodes[GRID.index(n)] for n in (1, 44, 30, 47)]
     assert values == pytest.approx([7, 6.40, 3.61, 5.10], abs=5e-3)
 
 
 def test_paper_heuristic_with_profile() -> None:
-    table = build_table(GRID, PAPER_PROFILE, "paper", GRID.index(8))
+    table = build_table(GRID, PAPER_PROFILE, "paper", GRID.index(8), ENGINE)
     values = [table.nodes[GRID.index(n)] for n in (1, 44, 30, 47)]
     assert values == pytest.approx([7, 10.5, 6.5, 7.5])
 
 
 def test_exact_heuristic_from_44_by_heading() -> None:
-    table = build_table(GRID, PAPER_PROFILE, "exact", GRID.index(8))
+    table = build_table(GRID, PAPER_PROFILE, "exact", GRID.index(8), ENGINE)
     by_heading = {}
     for a in GRID.in_arcs[GRID.index(44)]:
         by_heading[GRID.format_heading(GRID.arcs[a].heading)] = table.stop[a]
@@ -101,9 +102,9 @@ def test_every_heuristic_gives_the_same_optimum(heuristic: str) -> None:
 def test_heuristics_admissible_against_exact_everywhere() -> None:
     cache = HeuristicCache()
     for target in (0, 7, 27, 63):
-        exact, _ = cache.get(GRID, PAPER_PROFILE, "exact", target)
+        exact, _ = cache.get(GRID, PAPER_PROFILE, "exact", target, ENGINE)
         for name in ("paper", "manhattan", "euclidean"):
-            table, _ = cache.get(GRID, PAPER_PROFILE, name, target)
+            table, _ = cache.get(GRID, PAPER_PROFILE, name, target, ENGINE)
             for a in range(GRID.arc_count):
                 assert table.stop[a] <= exact.stop[a] + 1e-9
 
@@ -134,7 +135,8 @@ def test_count_table_bounds_the_routes_stops_and_turns(blocked) -> None:  # type
                 continue
             for heading in ("N", "E"):
                 route = fl.plan("A", start, goal, 0.0, heading, dry_run=True)
-                table, _ = cache.get(wmap, PAPER_PROFILE, "exact", wmap.index(goal))
+                table, _ = cache.get(wmap, PAPER_PROFILE, "exact", wmap.index(goal),
+                                     fl.engine)
                 assert table.counts is not None
                 turned_onto = table.counts.turned_onto
                 first = route.steps[1].arc_in

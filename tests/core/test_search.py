@@ -150,6 +150,6 @@ def test_the_paper_algorithm_reports_its_expansions() -> None:
     request = PlanRequest(fl.map, PAPER_PROFILE, fl.table,
                           ExecutionModel.build("timetable", PAPER_PROFILE), "A",
                           fl.map.index(1), fl.map.index(64), 0.0, algorithm="paper",
-                          heuristic="paper")
+                          heuristic="paper", engine=fl.engine)
     stats = plan_route(request, HeuristicCache(), PlanningBudget()).route.stats
     assert stats is not None and stats.expanded > 0 and stats.generated >= stats.expanded
