@@ -2,12 +2,17 @@
 
 - no import cycle among the modules of `app/` — every import counts, at the top, inside
   a function, or only for type checking, since each is a dependency a reader must follow;
-- the core (`app/core/`) imports no web framework or schema library.
+- the core (`app/core/`) imports no web framework or schema library;
+- the core keeps no process-wide switch (such as the planning engine once was): no
+  `global` statement rebinds a module's name at run time, and no function imports a
+  module when it runs (to find such a switch, or anything else) — what planning depends
+  on is handed to it (the engine: in the registry, the fleet and each PlanRequest).
 """
 
 from __future__ import annotations
 
 import ast
+import textwrap
 from pathlib import Path
 
 APP = Path(__file__).resolve().parents[2] / "app"
@@ -98,3 +103,49 @@ def test_the_core_imports_no_web_framework() -> None:
             offending += [f"{path.name}: {n}" for n in names
                           if n.split(".")[0] in NOT_IN_CORE]
     assert offending == []
+
+
+def _switches(source: str, name: str = "<source>") -> list[str]:
+    """A module's process-wide switches: its `global` statements (a module-level name
+    rebound when a function runs) and the imports made inside a function (a dependency
+    found at run time)."""
+    found: list[str] = []
+
+    def visit(node: ast.AST, function: str | None) -> None:
+        for child in ast.iter_child_nodes(node):
+            inner = child.name if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef) \
+                else function
+            if isinstance(child, ast.Global):
+                found.append(f"{name}:{child.lineno}: global {', '.join(child.names)}")
+            elif isinstance(child, ast.Import | ast.ImportFrom) and function is not None:
+                found.append(f"{name}:{child.lineno}: import in {function}()")
+            visit(child, inner)
+
+    visit(ast.parse(source, name), None)
+    return found
+
+
+def test_the_core_keeps_no_process_wide_switch() -> None:
+    offending: list[str] = []
+    for path in sorted((APP / "core").rglob("*.py")):
+        offending += _switches(path.read_text(), str(path.relative_to(APP.parent)))
+    assert offending == []
+
+
+def test_the_switch_finder_finds_the_old_engine_switch() -> None:
+    """What app/core/engine_choice.py was (the engine a process-wide global), and the
+    run-time import heuristics once made to read it."""
+    old = textwrap.dedent('''
+        _selected = "native"
+
+        def set_engine(name: str) -> None:
+            global _selected
+            _selected = name
+
+        def _native() -> bool:
+            from app.core.engine import selected
+            return selected() == "native"
+    ''')
+    assert _switches(old) == ["<source>:5: global _selected",
+                              "<source>:9: import in _native()"]
+    assert _switches("try:\n    import x\nexcept ImportError:\n    x = None\n") == []
