@@ -1,6 +1,6 @@
 // The Python face of the engine (module app.core._engine): a window table the reservation
-// table keeps in step, a map's arrays, and `plan`, which runs the search with the GIL
-// released. app/core/engine.py is the only caller; app/core/_engine.pyi types it.
+// table keeps in step, a map's arrays, and `search`, which runs the SIPP search with the GIL
+// released. app/core/native_search.py is the only caller; app/core/_engine.pyi types it.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -76,11 +76,11 @@ MapArrays make_map(py::array_t<int32_t> tail, py::array_t<int32_t> head,
     return m;
 }
 
-py::tuple plan(const MapArrays& map, const WindowTable& table, const py::buffer& stop,
-               const py::buffer& passing, const py::buffer& departure,
-               const py::buffer& nodes, const py::buffer& counts, int32_t start,
-               int32_t goal, double start_time, double start_heading, double start_latest,
-               int32_t agv, int64_t max_pops, double max_seconds, int64_t tie_budget) {
+py::tuple search(const MapArrays& map, const WindowTable& table, const py::buffer& stop,
+                 const py::buffer& passing, const py::buffer& departure,
+                 const py::buffer& nodes, const py::buffer& counts, int32_t start,
+                 int32_t goal, double start_time, double start_heading, double start_latest,
+                 int32_t agv, int64_t max_pops, double max_seconds, int64_t tie_budget) {
     HeuristicView h;
     auto [stop_p, stop_n] = view<double>(stop, "stop");
     auto [pass_p, pass_n] = view<double>(passing, "passing");
@@ -160,7 +160,7 @@ auto changing(R (WindowTable::*method)(Args...)) {
 }  // namespace
 
 PYBIND11_MODULE(_engine, m) {
-    m.doc() = "The compiled SIPP planning engine (see app/core/engine.py).";
+    m.doc() = "The compiled SIPP planning engine (see app/core/native_search.py).";
 
     py::class_<WindowTable>(m, "WindowTable")
         .def(py::init<double>(), py::arg("clearance"))
@@ -210,7 +210,7 @@ PYBIND11_MODULE(_engine, m) {
         .def_readonly("node_count", &MapArrays::node_count)
         .def_readonly("arc_count", &MapArrays::arc_count);
 
-    m.def("plan", &plan);
+    m.def("search", &search);
     m.def("exact_tables", &exact);
     m.def("turn_angle", &agv::turn_angle);
 }

@@ -1,4 +1,5 @@
-"""Types of the compiled planning engine (native/bindings.cpp); app/core/engine.py uses it."""
+"""Types of the compiled planning engine (native/bindings.cpp), which native_search.py and
+native_arrays.py call."""
 
 import numpy as np
 import numpy.typing as npt
@@ -45,7 +46,7 @@ class MapArrays:
 #: (node, atime, dtime or NaN, tnode, heading_in or NaN, heading_out or NaN, arc_in or -1)
 StepTuple = tuple[int, float, float, bool, float, float, int]
 
-def plan(
+def search(
     map: MapArrays, table: WindowTable, stop: Buffer, passing: Buffer, departure: Buffer,
     nodes: Buffer, counts: Buffer, start: int, goal: int, start_time: float,
     start_heading: float, start_latest: float, agv: int, max_pops: int,

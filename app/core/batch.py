@@ -295,7 +295,7 @@ class _Search:
         self.orders_tried = 0
         self.most_planned = 0
 
-    def plan(self, agent: str, table: ReservationTable) -> PlannedRoute:
+    def route(self, agent: str, table: ReservationTable) -> PlannedRoute:
         left = self.deadline - time.perf_counter()
         if left <= 0:
             raise self.out_of_time()
@@ -331,7 +331,7 @@ def _free_routes(search: _Search, asks: Sequence[Ask], table: ReservationTable
         agent = ask.request.agv_id
         try:
             with naming(index, agent):  # e.g. its own search out of its budget
-                free[agent] = search.plan(agent, table)
+                free[agent] = search.route(agent, table)
         except BatchRequestFailed as exc:
             if not isinstance(exc.cause, NoRoute):
                 raise
@@ -391,7 +391,7 @@ def _search_orders(search: _Search, scratch: _Scratch, order: list[str],
         for p in range(keep, len(order)):
             agent = order[p]
             try:
-                routes[agent] = search.plan(agent, scratch.table)
+                routes[agent] = search.route(agent, scratch.table)
             except BatchOutOfTime:
                 raise
             except _NOT_FITTED:

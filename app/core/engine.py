@@ -59,7 +59,7 @@ class PlanningEngine:
 
     @property
     def native_search(self) -> bool:
-        """Whether `sipp` runs the compiled search (native_search.plan_native), and a
+        """Whether `sipp` runs the compiled search (native_search.search), and a
         planned route's windows pass the compiled conflict check before the Python one."""
         return self.name == "native"
 

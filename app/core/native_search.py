@@ -33,7 +33,7 @@ from app.core.route import Step
 from app.core.search import NoPath
 from app.core.search_stats import SearchStats
 
-__all__ = ["plan_native"]
+__all__ = ["search"]
 
 _TIE_BUDGET = 2000  # search.astar's default
 _NO_COUNTS = array("H")
@@ -48,8 +48,8 @@ def _buffer(values: Sequence[float] | Sequence[int], code: str) -> array[Any]:
 
 
 # -- one request ------------------------------------------------------------------------
-def plan_native(request: PlanRequest, h: HeuristicTable, start_latest: float,
-                counter: SearchStats) -> list[Step]:
+def search(request: PlanRequest, h: HeuristicTable, start_latest: float,
+           counter: SearchStats) -> list[Step]:
     """The route's steps, as SippEnvironment.steps gives them for astar's path. Raises
     NoPath, or PlanningBudgetExceeded (after the counter's probe, as a long Python search
     would have run it); the counter gets the search's statistics."""
@@ -60,7 +60,7 @@ def plan_native(request: PlanRequest, h: HeuristicTable, start_latest: float,
     nodes = h.nodes if isinstance(h, CoordinateTable) else _NO_VALUES
     budget = counter.budget
     heading = request.start_heading
-    status, steps, popped, expanded, generated, reopened = _engine.plan(
+    status, steps, popped, expanded, generated, reopened = _engine.search(
         map_arrays(request.map, request.profile, request.lane_class), native.native,
         _buffer(h.stop, "d"), _buffer(h.passing, "d"),
         _NO_VALUES if exact is None else _buffer(exact.departure, "d"),

@@ -105,7 +105,7 @@ def plan_route(request: PlanRequest, cache: HeuristicCache, budget: PlanningBudg
     table_h, warm = cache.get(wmap, request.profile, request.heuristic, goal, request.engine)
     try:
         if request.algorithm == "sipp" and request.engine.native_search:
-            steps = native_search.plan_native(request, table_h, latest, counter)
+            steps = native_search.search(request, table_h, latest, counter)
         elif request.algorithm == "sipp":
             sipp = SippEnvironment(request, table_h, latest)
             steps = sipp.steps(astar(sipp, counter))

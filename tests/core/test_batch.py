@@ -230,14 +230,14 @@ def test_a_search_out_of_its_own_budget_names_the_request() -> None:
 def test_out_of_time_while_reordering(monkeypatch: pytest.MonkeyPatch) -> None:
     fl = siding()
     before = snapshot(fl)
-    real = batch_module._Search.plan
+    real = batch_module._Search.route
 
     def slow(self: Any, agent: str, table: Any) -> Any:
         if self.searches == 4:  # A fitted, B failed: the time is up before the next order
             self.deadline = 0.0
         return real(self, agent, table)
 
-    monkeypatch.setattr(batch_module._Search, "plan", slow)
+    monkeypatch.setattr(batch_module._Search, "route", slow)
     with pytest.raises(BatchOutOfTime) as caught:
         fl.plan_batch(WAVE)
     assert caught.value.planned == 1 and caught.value.orders_tried == 2

@@ -270,7 +270,7 @@ def test_the_search_releases_the_gil() -> None:
         before = len(counted)
         began = time.perf_counter()
         with pytest.raises(NoPath):
-            native_search.plan_native(request, h, math.inf,
+            native_search.search(request, h, math.inf,
                                       SearchStats(PlanningBudget(10**7, 60.0)))
         seconds = time.perf_counter() - began
         during = len(counted) - before
