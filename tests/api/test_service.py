@@ -1,13 +1,19 @@
 """Cross-cutting behaviour: API keys, the body limit, FastAPI's own 404/405 as problems,
-health and readiness, the problem catalogue, the web page and its static files."""
+health and readiness, the problem catalogue, the web page and its static files, the
+planning engine setting."""
 
 from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
 from fastapi.testclient import TestClient
 
 from app.api.routes import web
+from app.core import engine
+from app.settings import Settings
 from tests.support.api import assert_problem
 from tests.support.apps import make_app
 
@@ -197,3 +203,31 @@ def test_heuristic_cache_size_comes_from_the_settings() -> None:
     registry = app.state.agv.registry
     assert registry.cache.max_bytes == 3 * 2**20
     assert registry.get("paper-8x8").cache is registry.cache
+
+
+@pytest.mark.skipif(not engine.native_built(), reason="native engine not built")
+def test_the_planning_engine_setting_is_the_registrys(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """AGV_PLANNING_ENGINE picks the registry's engine; every map plans with it, a map
+    restored from the state file too (an engine is no part of a map's state). Two apps
+    with different engines side by side in one process answer the same route."""
+    monkeypatch.setenv("AGV_PLANNING_ENGINE", "python")
+    assert Settings().planning_engine == "python"
+    monkeypatch.delenv("AGV_PLANNING_ENGINE")
+    path = str(tmp_path / "state.db")
+    ask = {"agv_id": "A", "start": 1, "goal": 60, "start_time": 0.0, "start_heading": "E"}
+    answers: dict[str, Any] = {}
+    with TestClient(make_app(planning_engine="python", state_path=path)) as py, \
+            TestClient(make_app(planning_engine="native")) as native:
+        for name, c in (("python", py), ("native", native)):
+            registry = c.app.state.agv.registry  # type: ignore[attr-defined]
+            assert registry.engine.name == name
+            assert registry.get("paper-8x8").engine == registry.engine
+            r = c.post("/v1/maps/paper-8x8/routes", json=ask)
+            assert r.status_code == 201, r.text
+            answers[name] = (r.json()["arrival_time"], r.json()["steps"])
+    assert answers["python"] == answers["native"]
+    with TestClient(make_app(planning_engine="native", state_path=path)) as again:
+        registry = again.app.state.agv.registry  # type: ignore[attr-defined]
+        assert registry.get("paper-8x8").engine.name == "native"
+        assert again.get("/v1/maps/paper-8x8/routes/A").json()["steps"] == answers["python"][1]
