@@ -2,17 +2,19 @@
 PostgreSQL database (app/pg_store.py, AGV_STATE_URL) that several instances share.
 
 Memory stays the working store; planning never reads the file. The file holds, per map,
-its last snapshot (the fleet's state, pickled, with the sequence number of the last
-operation in it) and the operations recorded since (JSON, in the order they happened,
-`app/core/journal.py`). A change is one transaction, committed (and so on disk) before its
-answer goes out: a crash at any instant leaves every answered change there and any other
-either there wholly or not at all. Once a map has `compact_every` operations past its
-snapshot, a new snapshot replaces them (same transaction), so the file does not grow
-without end. Removing a map deletes its rows.
+its last snapshot (the fleet's state as a versioned JSON document, `app/core/snapshot.py`,
+with the sequence number of the last operation in it) and the operations recorded since
+(JSON, in the order they happened, `app/core/journal.py`). A change is one transaction,
+committed (and so on disk) before its answer goes out: a crash at any instant leaves every
+answered change there and any other either there wholly or not at all. Once a map has
+`compact_every` operations past its snapshot, a new snapshot replaces them (same
+transaction), so the file does not grow without end. Removing a map deletes its rows.
 
 On start the file is first opened read-only and read whole (integrity check, snapshots,
-operations): a file that is not ours, damaged or of another snapshot format stops the
-service with `StateUnreadable`, and nothing is ever written to it then.
+operations): a file that is not ours, damaged or of a snapshot format this code does not
+know (a newer one) stops the service with `StateUnreadable`, and nothing is ever written
+to it then. Snapshots of an older format (the pickles of releases before format 4) are
+upgraded as they are read; the next snapshot of the map is written in the current one.
 
 `JournalStore` is what both stores share: the count of operations since each map's
 snapshot, when to take a new one, and the latch that refuses every change after a failed
@@ -29,7 +31,6 @@ write; a store adds only its own statements.
 from __future__ import annotations
 
 import json
-import pickle
 import sqlite3
 import threading
 import time
@@ -40,6 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from app.core import snapshot
 from app.core.journal import SNAPSHOT_FORMAT, FleetState
 
 __all__ = [
@@ -141,10 +143,11 @@ def assemble(where: str, snapshots: Iterable[tuple[str, int, int, bytes]],
     records: dict[str, MapRecord] = {}
     since: dict[str, int] = {}
     for map_id, seq, fmt, blob in snapshots:
-        if fmt != SNAPSHOT_FORMAT:
-            raise StateUnreadable(where, f"map {map_id!r} was saved in snapshot format "
-                                  f"{fmt}, this version reads {SNAPSHOT_FORMAT}")
-        records[map_id] = MapRecord(map_id, pickle.loads(blob), seq=seq)
+        try:
+            state = snapshot.decode(blob, fmt)
+        except snapshot.SnapshotUnreadable as exc:
+            raise StateUnreadable(where, f"the snapshot of map {map_id!r}: {exc}") from exc
+        records[map_id] = MapRecord(map_id, state, seq=seq)
         since[map_id] = seq
     for seq, map_id, op, args in ops:
         if seq <= since.get(map_id, 0):
@@ -218,7 +221,7 @@ class JournalStore(ABC):
     def compact(self, map_id: str, capture: Callable[[], FleetState]) -> None:
         """Replace the map's operations by a snapshot of its state. The caller holds the
         map's lock (or nobody changes the map): no operation of it comes in between."""
-        blob = pickle.dumps(capture(), protocol=pickle.HIGHEST_PROTOCOL)
+        blob = snapshot.encode(capture())
         with self._lock:
             self._write(lambda: self._snapshot(map_id, blob))
             self._pending[map_id] = 0
@@ -319,7 +322,7 @@ class SqliteStore(JournalStore):
                 [m for (m,) in db.execute("SELECT map_id FROM maps ORDER BY added")])
         except StateUnreadable:
             raise
-        except Exception as exc:  # sqlite3.DatabaseError, a bad pickle or JSON, ...
+        except Exception as exc:  # sqlite3.DatabaseError, an operation's bad JSON, ...
             raise StateUnreadable(self.path, f"{type(exc).__name__}: {exc}") from exc
         finally:
             db.close()

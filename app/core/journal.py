@@ -9,8 +9,9 @@ be the one that was answered). Replaying a map's operations in order on its last
 rebuilds its state exactly: windows and their ids, passing order, routes, idle AGVs,
 holds, the clock and the event log with its ids.
 
-A snapshot (`capture`) is the state of one map as plain data (dataclasses, lists, dicts),
-which the store pickles; `restore` builds a fleet from it.
+A snapshot (`capture`) is the state of one map as plain data (dataclasses, lists, dicts);
+the store keeps it as a versioned JSON document (snapshot.py: `encode`, and `decode`, which
+upgrades any older format); `restore` builds a fleet from it.
 """
 
 from __future__ import annotations
@@ -42,9 +43,10 @@ __all__ = [
     "route_record",
 ]
 
-#: Bumped whenever a snapshot's classes change shape: a store refuses snapshots of another
-#: format rather than misread them.
-SNAPSHOT_FORMAT = 3
+#: The format of the snapshot document snapshot.py writes: bumped whenever the document
+#: changes shape (not when a core class does: snapshot.py maps the one to the other), with
+#: an upgrade from the format before. 3 was the pickle of `FleetState`; 4 is JSON.
+SNAPSHOT_FORMAT = 4
 
 
 class Journal(Protocol):
