@@ -16,8 +16,8 @@ import pytest
 from hypothesis import given, note, settings
 from hypothesis import strategies as st
 
-from app.core import CoreError, Fleet, HeuristicCache, PlanningBudget, replay
-from app.core.journal import FleetState
+from app.core import CoreError, Fleet, HeuristicCache, PlanningBudget, replay, snapshot
+from app.core.journal import SNAPSHOT_FORMAT, FleetState
 from tests.core.test_execution import EXAMPLES, cases, eager_run
 from tests.core.test_properties import apply, scenarios
 from tests.support.core_helpers import fleet
@@ -33,14 +33,20 @@ class ListJournal:
         self.ops.append((map_id, op, pickle.loads(pickle.dumps(args))))
 
 
+def stored(state: FleetState) -> FleetState:
+    """A snapshot as the store keeps it: encoded as its versioned document (snapshot.py)
+    and read back, so every replay from a snapshot here is a round trip through it."""
+    return snapshot.decode(snapshot.encode(state), SNAPSHOT_FORMAT)
+
+
 def replayed(live: Fleet, ops: list[tuple[str, str, dict[str, Any]]],
              start: FleetState | None = None) -> Fleet:
     if start is None:
         fresh = Fleet(live.map_id, live.map, live.profile, HeuristicCache(),
                       execution=live.execution)
     else:
-        fresh = replay.restore(pickle.loads(pickle.dumps(start)), HeuristicCache(),
-                               PlanningBudget(), live.max_agvs, live.clock)
+        fresh = replay.restore(stored(start), HeuristicCache(), PlanningBudget(),
+                               live.max_agvs, live.clock)
     for _, op, args in ops:
         replay.apply(fresh, op, args)
     return fresh
@@ -82,6 +88,7 @@ def test_replaying_an_eager_execution_rebuilds_the_state(case: Any, mode: str) -
     journal = ListJournal()
     fl, _ = eager_run(case, mode, journal=journal)
     assert_same(fl, replayed(fl, journal.ops))
+    assert_same(fl, replayed(fl, [], replay.capture(fl)))  # its snapshot, stored
 
 
 def test_what_fails_or_changes_nothing_is_not_recorded() -> None:
@@ -120,6 +127,7 @@ def test_replaying_order_updates_and_a_replan_rebuilds_the_state() -> None:
     assert ops == ["route.commit", "order.sent", "report", "order.sent", "route.replan",
                    "delay"]
     assert_same(fl, replayed(fl, journal.ops))
+    assert_same(fl, replayed(fl, [], replay.capture(fl)))  # its snapshot, stored
 
 
 @pytest.mark.parametrize("mode", ["timetable", "confirmed"])
