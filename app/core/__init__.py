@@ -34,7 +34,9 @@
                 readers), registry.MapRegistry, events.EventLog; checkpoint (every
                 change all or nothing: what a failed one touched is put back)
     durability  journal (what each change records, the Store protocol, map specs),
-                replay (apply a recorded change, capture and restore a fleet)
+                replay (apply a recorded change, capture and restore a fleet),
+                snapshot (a captured state as a versioned JSON document, and the
+                upgrades of older formats: the pickles before format 4)
     errors      errors: the exception tree, format_span for messages
 """
 
