@@ -8,7 +8,7 @@ nothing."""
 
 from __future__ import annotations
 
-import pickle
+import json
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,8 +29,8 @@ class ListJournal:
     ops: list[tuple[str, str, dict[str, Any]]] = field(default_factory=list)
 
     def record(self, map_id: str, op: str, args: dict[str, Any]) -> None:
-        # Through pickle, as the store keeps them: what is replayed is a copy.
-        self.ops.append((map_id, op, pickle.loads(pickle.dumps(args))))
+        # Through JSON, as the store keeps them: what is replayed is a copy.
+        self.ops.append((map_id, op, json.loads(json.dumps(args))))
 
 
 def stored(state: FleetState) -> FleetState:
