@@ -45,7 +45,7 @@ __all__ = [
 
 #: The format of the snapshot document snapshot.py writes: bumped whenever the document
 #: changes shape (not when a core class does: snapshot.py maps the one to the other), with
-#: an upgrade from the format before. 3 was the pickle of `FleetState`; 4 is JSON.
+#: an upgrade from the format before. 1 to 3 were pickles of `FleetState`; 4 is JSON.
 SNAPSHOT_FORMAT = 4
 
 

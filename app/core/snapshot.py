@@ -21,9 +21,10 @@ breakdown's delay): RFC 8259 has no spelling for them, so they are written as Py
 json module (and JSON5, and most lenient parsers) writes them, `Infinity` and
 `-Infinity`; everything else is strict JSON.
 
-Formats: 3 is the pickle every release before this one wrote (the only pickle format
-there ever was: SNAPSHOT_FORMAT was 3 from the first durable release); 4 is the first
-JSON document. There were no formats 1 and 2.
+Formats: 1 to 3 were pickles of `FleetState` as its classes stood (each release read
+only its own); 3 is the one the release before format 4 wrote, and is upgraded here; 4
+is the first JSON document. Formats 1 and 2 were already refused by the release that
+wrote 3, and are refused here too.
 """
 
 from __future__ import annotations
@@ -183,6 +184,10 @@ def decode(blob: bytes, fmt: int) -> FleetState:
         if doc.get("format") != fmt:
             raise SnapshotUnreadable(f"the document says format {doc.get('format')!r}, "
                                      f"its row says {fmt}")
+    elif fmt < _PICKLED:
+        raise SnapshotUnreadable(
+            f"snapshot format {fmt} is a pickle of an early release, which no release "
+            f"since has read (this version reads formats {_PICKLED} to {SNAPSHOT_FORMAT})")
     else:
         raise SnapshotUnreadable(
             f"snapshot format {fmt} is unknown to this version, which reads formats "
@@ -369,6 +374,12 @@ _V3_CLASSES: dict[tuple[str, str], tuple[str, tuple[str, ...], Doc]] = {
         "speed": 1.0, "acceleration": 2.0, "deceleration": 2.0, "rotation_time": 1.0,
         "clearance": 0.5}),
 }
+
+
+# The window records lived in reservations.py in the first releases of format 3 (it still
+# exports them, so their pickles name them there).
+for _name in ("NodeWindow", "LaneWindow"):
+    _V3_CLASSES[("app.core.reservations", _name)] = _V3_CLASSES[("app.core.windows", _name)]
 
 
 class _Pickled:

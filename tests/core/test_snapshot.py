@@ -119,6 +119,31 @@ def test_the_document_names_every_field_of_the_state(states: dict[str, FleetStat
                     LaneWindow, IdleAgv, Closure, LanePart, VdaLink}
 
 
+def test_a_pickle_of_an_earlier_format_3_release_loads(
+        monkeypatch: pytest.MonkeyPatch, states: dict[str, FleetState]) -> None:
+    """Format 3 was written for a while with the windows in reservations.py, and routes
+    without their later fields (stop_now, order_shapes, released_at): they come up with
+    those fields' defaults, as the release before filled them in."""
+    live = pickle.loads(pickled()["hall-a"])
+    for cls in (NodeWindow, LaneWindow):
+        monkeypatch.setattr(cls, "__module__", "app.core.reservations")
+    blob = pickle.dumps(live, protocol=pickle.HIGHEST_PROTOCOL)
+    assert b"app.core.reservations" in blob and b"app.core.windows" not in blob
+    same(snapshot.decode(blob, 3), states["hall-a"])
+    # The same pickle with Route's later fields left out of its slots.
+    monkeypatch.undo()
+    assert any(r.released_at is not None for r in live.routes.values())
+    doc = snapshot._from_pickle(_without(blob, b"released_at"))
+    assert all(r["released_at"] is None for r in doc["routes"].values())
+    assert snapshot._decode(doc).routes.keys() == live.routes.keys()
+
+
+def _without(blob: bytes, field: bytes) -> bytes:
+    """The pickle with every slot named `field` renamed to a name no class has."""
+    assert len(field) == len(b"released_at")
+    return blob.replace(field, b"zzzzzzzzzzz")
+
+
 #: Core classes a pickle names, as (module, class name).
 RENAMED = [(app.core.fleet, "IdleAgv"), (app.core.route, "Route"),
            (app.core.windows, "NodeWindow"), (app.core.closures, "Closure"),
@@ -185,7 +210,7 @@ class _Touch:
     (b'{"format": 5}', 4, "the document says format 5, its row says 4"),
     (b'{"format": 9}', 9, "snapshot format 9 is unknown"),
     (b"\x80\x05garbage", 3, "damaged pickled snapshot"),
-    (b"{}", 2, "snapshot format 2 is unknown"),
+    (b"{}", 2, "snapshot format 2 is a pickle of an early release"),
 ])
 def test_bytes_it_cannot_read_are_refused_with_a_reason(blob: bytes, fmt: int,
                                                          reason: str) -> None:
