@@ -177,26 +177,28 @@ def _encode_event_data(data: object) -> Doc:
 def decode(blob: bytes, fmt: int) -> FleetState:
     """The state a snapshot of format `fmt` (the store's column) holds, brought up to the
     current format first. Raises SnapshotUnreadable."""
-    if fmt == _PICKLED:
-        doc = _from_pickle(blob)
-    elif _FIRST_JSON <= fmt <= SNAPSHOT_FORMAT:
-        doc = _parse(blob)
-        if doc.get("format") != fmt:
-            raise SnapshotUnreadable(f"the document says format {doc.get('format')!r}, "
-                                     f"its row says {fmt}")
-    elif fmt < _PICKLED:
+    if fmt < _PICKLED:
         raise SnapshotUnreadable(
             f"snapshot format {fmt} is a pickle of an early release, which no release "
             f"since has read (this version reads formats {_PICKLED} to {SNAPSHOT_FORMAT})")
-    else:
+    if fmt > SNAPSHOT_FORMAT:
         raise SnapshotUnreadable(
             f"snapshot format {fmt} is unknown to this version, which reads formats "
             f"{_PICKLED} to {SNAPSHOT_FORMAT} (a newer version wrote it?)")
     try:
+        if fmt == _PICKLED:
+            doc = _from_pickle(blob)
+        else:
+            doc = _parse(blob)
+            if doc.get("format") != fmt:
+                raise SnapshotUnreadable(f"the document says format "
+                                         f"{doc.get('format')!r}, its row says {fmt}")
         while doc["format"] < SNAPSHOT_FORMAT:
             doc = _UPGRADES[doc["format"]](doc)
         return _decode(doc)
-    except (KeyError, TypeError, ValueError, IndexError) as exc:
+    except SnapshotUnreadable:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
         raise SnapshotUnreadable(f"snapshot format {fmt} with a missing or malformed "
                                  f"field ({type(exc).__name__}: {exc})") from exc
 

@@ -207,6 +207,8 @@ class _Touch:
     (b"{not json", 4, "not a JSON snapshot"),
     (b"[1, 2]", 4, "no object at its top"),
     (b'{"format": 4, "spec": {}}', 4, "missing or malformed field"),
+    (b'{"format": 4, "spec": {}, "windows": [], "next_window_id": 1, "routes": []}', 4,
+     "missing or malformed field .AttributeError"),
     (b'{"format": 5}', 4, "the document says format 5, its row says 4"),
     (b'{"format": 9}', 9, "snapshot format 9 is unknown"),
     (b"\x80\x05garbage", 3, "damaged pickled snapshot"),
