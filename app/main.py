@@ -53,11 +53,11 @@ from app.core import (
     engine,
     grid_map,
 )
-from app.core.journal import NO_JOURNAL, ReplayFailed
+from app.core.journal import NO_JOURNAL, SNAPSHOT_FORMAT, ReplayFailed
 from app.pg_store import PostgresStore
 from app.replica import Replica, SingleInstance
 from app.settings import Settings
-from app.storage import JournalStore, MapRecord, SqliteStore, StateUnreadable
+from app.storage import JournalStore, MapRecord, SqliteStore, StateUnreadable, StoreFailed
 from app.version import VERSION
 
 __all__ = ["DEMO_MAP_ID", "app", "create_app"]
@@ -119,6 +119,18 @@ def _registry(settings: Settings) -> tuple[MapRegistry, JournalStore | None,
         except ReplayFailed as exc:
             raise StateUnreadable(store.name, str(exc)) from exc
         log.info("restored %d maps from %s", len(registry.all()), store.name)
+        if isinstance(store, SqliteStore):
+            # Snapshots of an older format (pickles) are written anew now, read once only.
+            # (PostgreSQL: a follower must not write, and a leader takes changes as soon as
+            # it leads; there they are rewritten at each map's next snapshot.)
+            try:
+                upgraded = store.rewrite_upgraded()
+            except StoreFailed as exc:  # latched: changes answer 503, as after any failure
+                log.error("could not rewrite the older snapshots: %s", exc)
+            else:
+                if upgraded:
+                    log.info("rewrote the snapshots of %d maps in format %d in %s",
+                             len(upgraded), SNAPSHOT_FORMAT, store.name)
     return registry, store, records
 
 

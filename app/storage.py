@@ -14,7 +14,9 @@ On start the file is first opened read-only and read whole (integrity check, sna
 operations): a file that is not ours, damaged or of a snapshot format this code does not
 know (a newer one) stops the service with `StateUnreadable`, and nothing is ever written
 to it then. Snapshots of an older format (the pickles of releases before format 4) are
-upgraded as they are read; the next snapshot of the map is written in the current one.
+upgraded as they are read (`app/core/snapshot.py`), and written anew in the current one
+by `rewrite_upgraded` once every map is restored (SQLite, at start; PostgreSQL at each
+map's next snapshot).
 
 `JournalStore` is what both stores share: the count of operations since each map's
 snapshot, when to take a new one, and the latch that refuses every change after a failed
@@ -126,13 +128,15 @@ class MapRecord:
     """What the store holds for one map: its snapshot (None: none yet) and the operations
     after it, oldest first, with the sequence number of the last one (`seq`). The first
     operation of a map never snapshotted is its `map.add`. `added` (PostgreSQL) tells one
-    incarnation of a map id from a later one (removed and added again)."""
+    incarnation of a map id from a later one (removed and added again). `upgraded`: the
+    snapshot was read from an older format (`rewrite_upgraded` writes it anew)."""
 
     map_id: str
     snapshot: FleetState | None
     ops: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
     seq: int = 0
     added: int = 0
+    upgraded: bool = False
 
 
 def assemble(where: str, snapshots: Iterable[tuple[str, int, int, bytes]],
@@ -147,7 +151,8 @@ def assemble(where: str, snapshots: Iterable[tuple[str, int, int, bytes]],
             state = snapshot.decode(blob, fmt)
         except snapshot.SnapshotUnreadable as exc:
             raise StateUnreadable(where, f"the snapshot of map {map_id!r}: {exc}") from exc
-        records[map_id] = MapRecord(map_id, state, seq=seq)
+        records[map_id] = MapRecord(map_id, state, seq=seq,
+                                    upgraded=fmt < SNAPSHOT_FORMAT)
         since[map_id] = seq
     for seq, map_id, op, args in ops:
         if seq <= since.get(map_id, 0):
@@ -186,11 +191,13 @@ class JournalStore(ABC):
         self._pending: dict[str, int] = {}
         self._capture: dict[str, Callable[[], FleetState]] = {}
         self._loaded: list[MapRecord] = []
+        self._upgraded: list[str] = []
 
     def _loaded_from(self, records: list[MapRecord]) -> None:
         self._loaded = records
         for record in records:
             self._pending[record.map_id] = len(record.ops)
+        self._upgraded = [r.map_id for r in records if r.upgraded]
 
     def load(self) -> list[MapRecord]:
         """Every map, in the order they were first recorded (handed over once: the store
@@ -225,6 +232,18 @@ class JournalStore(ABC):
         with self._lock:
             self._write(lambda: self._snapshot(map_id, blob))
             self._pending[map_id] = 0
+
+    def rewrite_upgraded(self) -> list[str]:
+        """Snapshot anew, in the current format, every map whose snapshot was read from an
+        older one (a pickle), so that the old format is read once only; the maps' ids.
+        Called once the registry has restored every map (a start that fails has written
+        nothing) and before anything can change them."""
+        done, self._upgraded = self._upgraded, []
+        for map_id in done:
+            capture = self._capture.get(map_id)
+            if capture is not None:
+                self.compact(map_id, capture)
+        return done
 
     def forget(self, map_id: str) -> None:
         """The map was removed: its rows go (one transaction)."""

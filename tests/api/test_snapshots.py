@@ -1,8 +1,9 @@
 """Snapshots as versioned data through the API (app/core/snapshot.py, issue 24 item 4):
 a state file written by the release before (pickled snapshots, format 3, with journal
 operations after them; tests/fixtures/, made by tests/support/make_snapshot_fixture.py)
-loads and answers every GET and event as it did then, in SQLite and in PostgreSQL; the
-next snapshots are format-4 JSON and restore the same; a snapshot it cannot read stops
+loads and answers every GET and event as it did then, in SQLite and in PostgreSQL; its
+pickles are read once (SQLite: rewritten as format-4 JSON at that start; PostgreSQL: at
+each map's next snapshot) and the JSON restores the same; a snapshot it cannot read stops
 the service with a message naming the file and the map, and leaves the file as it was.
 
 Compared exactly: no field is left out. Nothing in the fixture depends on the wall clock
@@ -21,6 +22,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
+from app.core import snapshot
 from app.pg_store import PostgresStore
 from app.storage import StateUnreadable
 from tests.api.test_durability import busy
@@ -68,15 +70,29 @@ def test_a_file_of_the_release_before_answers_every_get_as_it_did(old_file: Path
     assert digest(FIXTURE) == before
 
 
-def test_its_next_snapshots_are_json_and_restore_the_same(old_file: Path) -> None:
-    with TestClient(make_app(state_path=str(old_file), **SETTINGS)) as c:
-        compact_all(c)  # what AGV_STATE_COMPACT_OPS changes of each map would do
-    assert formats(old_file) == [4, 4, 4, 4]
+def test_its_pickles_are_read_once_and_rewritten_as_json(
+        old_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    reads: list[int] = []
+    real = snapshot._from_pickle
+
+    def counted(blob: bytes) -> dict[str, Any]:
+        reads.append(1)
+        return real(blob)
+
+    monkeypatch.setattr(snapshot, "_from_pickle", counted)
     with sqlite3.connect(old_file) as db:
+        ops = db.execute("SELECT COUNT(*) FROM ops").fetchone()[0]
+    with TestClient(make_app(state_path=str(old_file), **SETTINGS)) as c:
+        assert everything(c) == expected()
+    assert len(reads) == 4  # once per map
+    assert formats(old_file) == [4, 4, 4, 4]  # rewritten at the start, with the ops in
+    with sqlite3.connect(old_file) as db:
+        assert db.execute("SELECT COUNT(*) FROM ops").fetchone()[0] == 0 < ops
         for (blob,) in db.execute("SELECT state FROM snapshots"):
             assert json.loads(blob)["format"] == 4
     with TestClient(make_app(state_path=str(old_file), **SETTINGS)) as c:
         assert everything(c) == expected()
+        assert len(reads) == 4  # not again
         # And it goes on: a change, a restart, the same answers.
         r = c.post("/v1/maps/hall-a/routes", json={"agv_id": "E", "start": 5, "goal": 6,
                                                    "start_time": 300.0})
