@@ -416,8 +416,9 @@ class _V3Unpickler(pickle.Unpickler):
 def _from_pickle(blob: bytes) -> Doc:
     """Format 3 → 4. This is the only place a pickle is read: the stores of every release
     before format 4 wrote their snapshots with pickle, and those files must load once more
-    (the next snapshot of each map is written as JSON). The pickle is read into plain
-    records, never into the core's classes (`_V3Unpickler`)."""
+    (then they are written anew as JSON: storage.JournalStore.rewrite_upgraded). The pickle
+    is read into plain records, never into the core's classes (`_V3Unpickler`): renaming
+    one does not break it, and a pickle can run no code."""
     try:
         state = _V3Unpickler(io.BytesIO(blob)).load()
     except Exception as exc:  # a damaged pickle raises nearly anything
