@@ -1,7 +1,7 @@
 """Make the state-file fixture of tests/fixtures/: a realistic fleet built through the
 HTTP API in-process, saved by the release that runs this script.
 
-    .venv/bin/python -m tests.support.make_snapshot_fixture [OUT_DIR]   # tests/fixtures/
+    .venv/bin/python -m tests.support.make_snapshot_fixture OUT_DIR
 
 It writes two files:
 
@@ -10,16 +10,16 @@ It writes two files:
   script was first run, a pickle of `journal.FleetState`, snapshot format 3) and journal
   operations recorded after it.
 - `state-pickle-format3.expected.json`: what the service answers after starting on that
-  file — every GET of every map (`GET /v1/maps`, the map with its geometry, routes,
-  reservations, AGVs, the clock, closures, each route's VDA 5050 order state is *not*
-  read: `GET …/order` is a change) and the event log a client resuming with
-  `Last-Event-ID: 0` gets (id, type, data as the stream sends it).
+  file — every GET of every map (`GET /v1/maps`; each map, with and without its
+  geometry; its routes, reservations, AGVs, closures, one by one too; its clock) and the
+  event log a client resuming with `Last-Event-ID: 0` gets (id, type, data as the stream
+  sends it). `GET …/routes/{agv_id}/order` is left out: it records the update it sends.
 
-The committed files were made by the release *before* snapshots became versioned JSON
-(issue 24, item 4; see the git history of tests/fixtures/): they are the proof that a
-file written by that release still loads. Running the script again with a later release
-makes a file in that release's format; do not replace the committed fixture with it
-(write to another directory).
+The committed files in tests/fixtures/ were made by the release *before* snapshots became
+versioned JSON (issue 24, item 4; see the git history of tests/fixtures/): they are the
+proof that a file written by that release still loads. Running the script with a later
+release makes a file in that release's format, so it refuses to write over them: give it
+another directory.
 
 Every time is given explicitly, so nothing depends on the wall clock (the routes'
 `planning_ms` is whatever the search took, and is kept as recorded).
@@ -197,9 +197,12 @@ def everything(c: TestClient) -> dict[str, Any]:
     return out
 
 
-def main(out_dir: Path = FIXTURES) -> None:
-    out_dir.mkdir(parents=True, exist_ok=True)
+def main(out_dir: Path) -> None:
     path = out_dir / f"{NAME}.sqlite"
+    if out_dir.resolve() == FIXTURES and path.exists():
+        sys.exit(f"{path} is the committed fixture of the release before: not replaced "
+                 "(give another directory)")
+    out_dir.mkdir(parents=True, exist_ok=True)
     for stale in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
         stale.unlink(missing_ok=True)
     with TestClient(make_app(state_path=str(path), **SETTINGS)) as c:
@@ -234,4 +237,6 @@ def main(out_dir: Path = FIXTURES) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else FIXTURES)
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    main(Path(sys.argv[1]))
