@@ -2,17 +2,21 @@
 PostgreSQL database (app/pg_store.py, AGV_STATE_URL) that several instances share.
 
 Memory stays the working store; planning never reads the file. The file holds, per map,
-its last snapshot (the fleet's state, pickled, with the sequence number of the last
-operation in it) and the operations recorded since (JSON, in the order they happened,
-`app/core/journal.py`). A change is one transaction, committed (and so on disk) before its
-answer goes out: a crash at any instant leaves every answered change there and any other
-either there wholly or not at all. Once a map has `compact_every` operations past its
-snapshot, a new snapshot replaces them (same transaction), so the file does not grow
-without end. Removing a map deletes its rows.
+its last snapshot (the fleet's state as a versioned JSON document, `app/core/snapshot.py`,
+with the sequence number of the last operation in it) and the operations recorded since
+(JSON, in the order they happened, `app/core/journal.py`). A change is one transaction,
+committed (and so on disk) before its answer goes out: a crash at any instant leaves every
+answered change there and any other either there wholly or not at all. Once a map has
+`compact_every` operations past its snapshot, a new snapshot replaces them (same
+transaction), so the file does not grow without end. Removing a map deletes its rows.
 
 On start the file is first opened read-only and read whole (integrity check, snapshots,
-operations): a file that is not ours, damaged or of another snapshot format stops the
-service with `StateUnreadable`, and nothing is ever written to it then.
+operations): a file that is not ours, damaged or of a snapshot format this code does not
+know (a newer one) stops the service with `StateUnreadable`, and nothing is ever written
+to it then. Snapshots of an older format (the pickles of releases before format 4) are
+upgraded as they are read (`app/core/snapshot.py`), and written anew in the current one
+by `rewrite_upgraded` once every map is restored (SQLite, at start; PostgreSQL at each
+map's next snapshot).
 
 `JournalStore` is what both stores share: the count of operations since each map's
 snapshot, when to take a new one, and the latch that refuses every change after a failed
@@ -29,7 +33,6 @@ write; a store adds only its own statements.
 from __future__ import annotations
 
 import json
-import pickle
 import sqlite3
 import threading
 import time
@@ -40,6 +43,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from app.core import snapshot
 from app.core.journal import SNAPSHOT_FORMAT, FleetState
 
 __all__ = [
@@ -124,13 +128,15 @@ class MapRecord:
     """What the store holds for one map: its snapshot (None: none yet) and the operations
     after it, oldest first, with the sequence number of the last one (`seq`). The first
     operation of a map never snapshotted is its `map.add`. `added` (PostgreSQL) tells one
-    incarnation of a map id from a later one (removed and added again)."""
+    incarnation of a map id from a later one (removed and added again). `upgraded`: the
+    snapshot was read from an older format (`rewrite_upgraded` writes it anew)."""
 
     map_id: str
     snapshot: FleetState | None
     ops: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
     seq: int = 0
     added: int = 0
+    upgraded: bool = False
 
 
 def assemble(where: str, snapshots: Iterable[tuple[str, int, int, bytes]],
@@ -141,10 +147,12 @@ def assemble(where: str, snapshots: Iterable[tuple[str, int, int, bytes]],
     records: dict[str, MapRecord] = {}
     since: dict[str, int] = {}
     for map_id, seq, fmt, blob in snapshots:
-        if fmt != SNAPSHOT_FORMAT:
-            raise StateUnreadable(where, f"map {map_id!r} was saved in snapshot format "
-                                  f"{fmt}, this version reads {SNAPSHOT_FORMAT}")
-        records[map_id] = MapRecord(map_id, pickle.loads(blob), seq=seq)
+        try:
+            state = snapshot.decode(blob, fmt)
+        except snapshot.SnapshotUnreadable as exc:
+            raise StateUnreadable(where, f"the snapshot of map {map_id!r}: {exc}") from exc
+        records[map_id] = MapRecord(map_id, state, seq=seq,
+                                    upgraded=fmt < SNAPSHOT_FORMAT)
         since[map_id] = seq
     for seq, map_id, op, args in ops:
         if seq <= since.get(map_id, 0):
@@ -183,11 +191,13 @@ class JournalStore(ABC):
         self._pending: dict[str, int] = {}
         self._capture: dict[str, Callable[[], FleetState]] = {}
         self._loaded: list[MapRecord] = []
+        self._upgraded: list[str] = []
 
     def _loaded_from(self, records: list[MapRecord]) -> None:
         self._loaded = records
         for record in records:
             self._pending[record.map_id] = len(record.ops)
+        self._upgraded = [r.map_id for r in records if r.upgraded]
 
     def load(self) -> list[MapRecord]:
         """Every map, in the order they were first recorded (handed over once: the store
@@ -218,10 +228,22 @@ class JournalStore(ABC):
     def compact(self, map_id: str, capture: Callable[[], FleetState]) -> None:
         """Replace the map's operations by a snapshot of its state. The caller holds the
         map's lock (or nobody changes the map): no operation of it comes in between."""
-        blob = pickle.dumps(capture(), protocol=pickle.HIGHEST_PROTOCOL)
+        blob = snapshot.encode(capture())
         with self._lock:
             self._write(lambda: self._snapshot(map_id, blob))
             self._pending[map_id] = 0
+
+    def rewrite_upgraded(self) -> list[str]:
+        """Snapshot anew, in the current format, every map whose snapshot was read from an
+        older one (a pickle), so that the old format is read once only; the maps' ids.
+        Called once the registry has restored every map (a start that fails has written
+        nothing) and before anything can change them."""
+        done, self._upgraded = self._upgraded, []
+        for map_id in done:
+            capture = self._capture.get(map_id)
+            if capture is not None:
+                self.compact(map_id, capture)
+        return done
 
     def forget(self, map_id: str) -> None:
         """The map was removed: its rows go (one transaction)."""
@@ -319,7 +341,7 @@ class SqliteStore(JournalStore):
                 [m for (m,) in db.execute("SELECT map_id FROM maps ORDER BY added")])
         except StateUnreadable:
             raise
-        except Exception as exc:  # sqlite3.DatabaseError, a bad pickle or JSON, ...
+        except Exception as exc:  # sqlite3.DatabaseError, an operation's bad JSON, ...
             raise StateUnreadable(self.path, f"{type(exc).__name__}: {exc}") from exc
         finally:
             db.close()
